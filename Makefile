@@ -1,0 +1,130 @@
+# libgran: one plain Makefile. Version comes from include/gran.h.
+#   make            static and shared libraries in lib/
+#   make check      build and run every test
+#   make memcheck   the C tests under Valgrind (any error or leak fails)
+#   make demo       pour a few thousand particles onto a rough bed
+#   make bench      chute-flow benchmark
+#   make docs       Doxygen HTML (warnings are errors)
+#   make install    PREFIX=/usr/local DESTDIR=
+#   NATIVE=1        build for this CPU (-march=native)
+
+VERSION_PART = $(shell sed -n 's/^\#define GRAN_VERSION_$(1) *\([0-9]*\).*/\1/p' include/gran.h)
+MAJOR := $(call VERSION_PART,MAJOR)
+MINOR := $(call VERSION_PART,MINOR)
+PATCH := $(call VERSION_PART,PATCH)
+VERSION := $(MAJOR).$(MINOR).$(PATCH)
+
+PREFIX ?= /usr/local
+DESTDIR ?=
+LIBDIR ?= $(PREFIX)/lib
+INCLUDEDIR ?= $(PREFIX)/include
+
+CC ?= cc
+CXX ?= c++
+OPT ?= -O2
+# -ffp-contract=off: no fused multiply-add, so results match LAMMPS's own arithmetic
+ARCH := $(if $(filter 1,$(NATIVE)),-march=native,)
+CXXFLAGS ?= $(OPT) -g
+CFLAGS ?= $(OPT) -g
+GRAN_CXXFLAGS := -std=c++17 -fPIC -fvisibility=hidden -fvisibility-inlines-hidden \
+    -ffp-contract=off -Wall -Wextra -Wshadow -Iinclude $(ARCH)
+TEST_CFLAGS := -std=c99 -pedantic -Wall -Wextra -Werror -Iinclude -ffp-contract=off
+LDLIBS_CXX := -lstdc++ -lm
+
+SRCS := $(wildcard src/*.cpp)
+OBJS := $(SRCS:src/%.cpp=build/obj/%.o)
+STATIC := lib/libgran.a
+SHARED := lib/libgran.so.$(VERSION)
+SONAME := libgran.so.$(MAJOR)
+RPATH := -Wl,-rpath,$(CURDIR)/lib
+
+TESTS := $(patsubst tests/%.c,build/tests/%,$(wildcard tests/test_*.c))
+TEST_SUPPORT := tests/support.h
+
+.PHONY: all check memcheck demo bench docs install clean deps-test deps-docs header-check symbols-check
+
+all: $(STATIC) $(SHARED)
+
+build/obj/%.o: src/%.cpp $(wildcard src/*.hpp) include/gran.h
+	@mkdir -p $(dir $@)
+	$(CXX) $(CXXFLAGS) $(GRAN_CXXFLAGS) -MMD -c $< -o $@
+
+$(STATIC): $(OBJS)
+	@mkdir -p lib
+	rm -f $@
+	ar rcs $@ $^
+
+$(SHARED): $(OBJS) src/gran.map
+	@mkdir -p lib
+	$(CXX) -shared -Wl,-soname,$(SONAME) -Wl,--no-undefined -Wl,--version-script,src/gran.map -o $@ $(OBJS) -lm
+	ln -sf libgran.so.$(VERSION) lib/$(SONAME)
+	ln -sf $(SONAME) lib/libgran.so
+
+# ---- tests ------------------------------------------------------------------------
+deps-test:
+	@sh tools/ensure-packages.sh libcmocka-dev valgrind lammps
+
+build/tests/%: tests/%.c $(TEST_SUPPORT) include/gran.h $(SHARED) | deps-test
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) $(TEST_CFLAGS) $< -o $@ -Llib -lgran $(RPATH) -lcmocka -lm
+
+# The public header must compile as C99 -pedantic and as C++.
+header-check: include/gran.h
+	@mkdir -p build
+	printf '#include "gran.h"\nint main(void) { return gran_version_number() < 0; }\n' > build/header_c.c
+	$(CC) -std=c99 -pedantic -Wall -Wextra -Werror -Iinclude -c build/header_c.c -o build/header_c.o
+	cp build/header_c.c build/header_cxx.cpp
+	$(CXX) -std=c++11 -pedantic -Wall -Wextra -Werror -Iinclude -c build/header_cxx.cpp -o build/header_cxx.o
+
+# Only gran_* symbols may be exported from the shared library.
+symbols-check: $(SHARED)
+	@bad=$$(nm -D --defined-only $(SHARED) | awk '{print $$3}' | grep -v '^gran_' | grep -v '^_init$$\|^_fini$$'); \
+	if [ -n "$$bad" ]; then echo "non-gran symbols exported:"; echo "$$bad"; exit 1; fi; \
+	echo "exported symbols: only gran_*"
+
+check: all header-check symbols-check $(TESTS)
+	@status=0; for t in $(TESTS); do echo "== $$t"; (cd build/tests && ./$$(basename $$t)) || status=1; done; exit $$status
+
+memcheck: all $(TESTS)
+	@status=0; for t in $(TESTS); do echo "== valgrind $$t"; \
+	  (cd build/tests && GRAN_TEST_QUICK=1 valgrind --error-exitcode=99 --leak-check=full \
+	    --show-leak-kinds=definite,indirect,possible --errors-for-leak-kinds=definite,indirect,possible \
+	    -q ./$$(basename $$t)) || status=1; done; exit $$status
+
+# ---- demo, bench ------------------------------------------------------------------
+build/examples/pour: examples/c/pour.c include/gran.h $(SHARED)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -std=c99 -Wall -Wextra -Iinclude $< -o $@ -Llib -lgran $(RPATH) -lm
+
+demo: build/examples/pour
+	./build/examples/pour
+
+build/bench/chute: bench/chute.c include/gran.h $(STATIC)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) $(ARCH) -std=c99 -Wall -Wextra -Iinclude $< -o $@ $(STATIC) $(LDLIBS_CXX)
+
+bench: build/bench/chute
+	./build/bench/chute
+
+# ---- docs, install, clean ---------------------------------------------------------
+deps-docs:
+	@sh tools/ensure-packages.sh doxygen
+
+docs: deps-docs
+	@mkdir -p build/docs
+	cd docs && ( cat Doxyfile; echo "PROJECT_NUMBER = $(VERSION)" ) | doxygen -
+
+install: all
+	install -d $(DESTDIR)$(INCLUDEDIR) $(DESTDIR)$(LIBDIR)/pkgconfig
+	install -m 644 include/gran.h $(DESTDIR)$(INCLUDEDIR)/gran.h
+	install -m 644 $(STATIC) $(DESTDIR)$(LIBDIR)/libgran.a
+	install -m 755 $(SHARED) $(DESTDIR)$(LIBDIR)/libgran.so.$(VERSION)
+	ln -sf libgran.so.$(VERSION) $(DESTDIR)$(LIBDIR)/$(SONAME)
+	ln -sf $(SONAME) $(DESTDIR)$(LIBDIR)/libgran.so
+	sed -e 's|@PREFIX@|$(PREFIX)|' -e 's|@LIBDIR@|$(LIBDIR)|' -e 's|@INCLUDEDIR@|$(INCLUDEDIR)|' \
+	    -e 's|@VERSION@|$(VERSION)|' gran.pc.in > $(DESTDIR)$(LIBDIR)/pkgconfig/gran.pc
+
+clean:
+	rm -rf build lib
+
+-include $(OBJS:.o=.d)

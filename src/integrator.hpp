@@ -1,0 +1,62 @@
+// Velocity Verlet for translation and rotation of spheres, with the arithmetic of
+// LAMMPS fix nve/sphere (moment of inertia 2/5 m r^2). Frozen particles are not
+// integrated.
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+
+#include "particles.hpp"
+
+namespace gran {
+
+class VelocityVerlet {
+public:
+    explicit VelocityVerlet(double dt) : dtv_(dt), dtf_(0.5 * dt), dtfrotate_(dtf_ / 0.4) {}
+
+    // First half kick, then drift.
+    void initial(Particles &p) const { advance(p, true); }
+    // Second half kick.
+    void final(Particles &p) const { advance(p, false); }
+
+    // The first free particle whose next half kick and drift would move it more than
+    // max_drift or give a non-finite velocity or angular velocity; size() if none.
+    // Reads only, so that a refused step leaves the state untouched.
+    size_t first_unstable(const Particles &p, double max_drift) const {
+        const double limit = max_drift * max_drift;
+        for (size_t i = 0; i < p.size(); ++i) {
+            if (p.frozen[i]) continue;
+            const double dtfm = dtf_ / p.mass[i];
+            const double dtirotate = dtfrotate_ / (p.radius[i] * p.radius[i] * p.mass[i]);
+            double drift = 0.0;
+            bool finite = true;
+            for (int k = 0; k < 3; ++k) {
+                const double v = p.v[3 * i + k] + dtfm * p.force[3 * i + k];
+                const double w = p.omega[3 * i + k] + dtirotate * p.torque[3 * i + k];
+                drift += (dtv_ * v) * (dtv_ * v);
+                finite = finite && std::isfinite(v) && std::isfinite(w);
+            }
+            if (!finite || !(drift <= limit)) return i;
+        }
+        return p.size();
+    }
+
+private:
+    void advance(Particles &p, bool drift) const {
+        for (size_t i = 0; i < p.size(); ++i) {
+            if (p.frozen[i]) continue;
+            const double dtfm = dtf_ / p.mass[i];
+            double *v = &p.v[3 * i];
+            const double *f = &p.force[3 * i];
+            for (int k = 0; k < 3; ++k) v[k] += dtfm * f[k];
+            if (drift)
+                for (int k = 0; k < 3; ++k) p.x[3 * i + k] += dtv_ * v[k];
+            const double dtirotate = dtfrotate_ / (p.radius[i] * p.radius[i] * p.mass[i]);
+            for (int k = 0; k < 3; ++k) p.omega[3 * i + k] += dtirotate * p.torque[3 * i + k];
+        }
+    }
+
+    double dtv_, dtf_, dtfrotate_;
+};
+
+} // namespace gran

@@ -1,0 +1,57 @@
+// Verlet neighbor list with a skin, built by cell binning, with the contact
+// history of each listed pair stored next to its entry.
+//
+// The list is a half list: row i holds the partners j > i whose image lies within
+// Ri + Rj + skin. Each entry packs j with the periodic image shift of j relative
+// to i, so owned particles and their periodic images stay separate concerns.
+// Rows are sorted by j, which lets a rebuild carry history over by merging old and
+// new rows instead of looking pairs up.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "box.hpp"
+#include "particles.hpp"
+
+namespace gran {
+
+class NeighborList {
+public:
+    static constexpr unsigned kShiftBits = 5;                  // 27 image shifts
+    static constexpr uint32_t kIndexMask = (1u << 27) - 1;     // up to 2^27 particles
+    static constexpr uint32_t kNoShift = 13;                   // (0, 0, 0)
+    static constexpr size_t kMaxParticles = size_t(kIndexMask) + 1;
+
+    // Rebuild from the current (already wrapped) positions. Frozen-frozen pairs are
+    // left out. When keep_history, the history of pairs present before and after is
+    // kept and new pairs start at zero; otherwise no history is stored.
+    void build(const Particles &p, const Box &box, double skin, bool keep_history);
+
+    // Whether any particle moved more than skin/2 since the last build.
+    bool needs_rebuild(const Particles &p, double skin) const;
+
+    // Throws GRAN_ERR_STATE when a periodic axis is shorter than three cells.
+    static void check_box(const Particles &p, const Box &box, double skin);
+
+    size_t rows() const { return row_start_.empty() ? 0 : row_start_.size() - 1; }
+    size_t row_begin(size_t i) const { return row_start_[i]; }
+    size_t row_end(size_t i) const { return row_start_[i + 1]; }
+    static uint32_t partner(uint32_t entry) { return entry & kIndexMask; }
+    static uint32_t shift_code(uint32_t entry) { return entry >> 27; }
+    const uint32_t *entries() const { return entry_.data(); }
+    double *history() { return history_.empty() ? nullptr : history_.data(); }
+    // Image shift vectors (3 doubles per code) for the box of the last build.
+    const double *shift(uint32_t code) const { return shift_[code]; }
+    bool built() const { return !row_start_.empty(); }
+
+private:
+    std::vector<size_t> row_start_;
+    std::vector<uint32_t> entry_;
+    std::vector<double> history_;  // 3 per entry, or empty
+    std::vector<double> xhold_;    // positions at the last build
+    double shift_[27][3] = {};
+};
+
+} // namespace gran

@@ -1,0 +1,326 @@
+#include "system.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <new>
+#include <string>
+#include <vector>
+
+#include "error.hpp"
+#include "integrator.hpp"
+
+namespace gran {
+
+namespace {
+
+const char *axis_name(int a) { return a == 0 ? "x" : a == 1 ? "y" : "z"; }
+
+// All contacts of one model: the kernel is a template so that each model's loop is
+// compiled without per-pair branching on the model.
+template <gran_model M>
+size_t pair_forces(Particles &p, NeighborList &list, const KernelParams &kp) {
+    const double *x = p.x.data(), *v = p.v.data(), *w = p.omega.data();
+    const double *radius = p.radius.data(), *mass = p.mass.data();
+    const unsigned char *frozen = p.frozen.data();
+    double *f = p.force.data(), *t = p.torque.data();
+    const uint32_t *entries = list.entries();
+    double *history = list.history();
+    size_t contacts = 0;
+
+    for (size_t i = 0; i < list.rows(); ++i) {
+        const double xi[3] = {x[3 * i], x[3 * i + 1], x[3 * i + 2]};
+        const double radi = radius[i];
+        for (size_t e = list.row_begin(i); e < list.row_end(i); ++e) {
+            const uint32_t j = NeighborList::partner(entries[e]);
+            const double *sh = list.shift(NeighborList::shift_code(entries[e]));
+            // j's periodic image, formed as LAMMPS forms a ghost's coordinates
+            const double del[3] = {xi[0] - (x[3 * j] + sh[0]), xi[1] - (x[3 * j + 1] + sh[1]),
+                                   xi[2] - (x[3 * j + 2] + sh[2])};
+            const double rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
+            const double radj = radius[j];
+            const double radsum = radi + radj;
+            double *shear = M == GRAN_HOOKE ? nullptr : &history[3 * e];
+            if (rsq >= radsum * radsum) {
+                // the contact is open: its history is erased
+                if constexpr (M != GRAN_HOOKE) shear[0] = shear[1] = shear[2] = 0.0;
+                continue;
+            }
+            double meff = mass[i] * mass[j] / (mass[i] + mass[j]);
+            if (frozen[i]) meff = mass[j];
+            if (frozen[j]) meff = mass[i];
+
+            double fij[3], tor[3];
+            contact_force<M>(kp, del, rsq, radi, radj, &v[3 * i], &v[3 * j], &w[3 * i],
+                             &w[3 * j], meff, shear, fij, tor);
+            for (int k = 0; k < 3; ++k) {
+                f[3 * i + k] += fij[k];
+                t[3 * i + k] -= radi * tor[k];
+                f[3 * j + k] -= fij[k];
+                t[3 * j + k] -= radj * tor[k];
+            }
+            ++contacts;
+        }
+    }
+    return contacts;
+}
+
+} // namespace
+
+void System::set_box(const double lo[3], const double hi[3], const bool periodic[3]) {
+    if (p_.size() > 0)
+        fail(GRAN_ERR_STATE, "the box cannot be changed once particles have been added; "
+                             "set it before gran_add_particles");
+    for (int a = 0; a < 3; ++a) {
+        box_.lo[a] = lo[a];
+        box_.hi[a] = hi[a];
+        box_.periodic[a] = periodic[a];
+    }
+    box_.defined = true;
+    needs_setup_ = true;
+}
+
+void System::set_timestep(double dt) {
+    dt_ = dt;
+    needs_setup_ = true;
+}
+
+void System::set_gravity(const double g[3]) {
+    std::copy(g, g + 3, gravity_);
+    needs_setup_ = true;
+}
+
+void System::set_skin(double skin) {
+    skin_ = skin;
+    needs_setup_ = true;
+}
+
+void System::set_pair_style(gran_model model, double kn, double gamma_n, double xmu,
+                            int dampflag) {
+    law_.model = model;
+    law_.kn = kn;
+    law_.gamma_n = gamma_n;
+    law_.xmu = xmu;
+    law_.dampflag = dampflag;
+    law_.defined = true;
+    needs_setup_ = true;
+}
+
+void System::set_tangential(double kt, double gamma_t) {
+    law_.tangential_override = true;
+    law_.kt_override = kt;
+    law_.gamma_t_override = gamma_t;
+    needs_setup_ = true;
+}
+
+void System::set_limit_damping(bool on) {
+    law_.limit_damping = on;
+    needs_setup_ = true;
+}
+
+void System::require_in_box(const double *x, size_t n) const {
+    if (!box_.defined)
+        fail(GRAN_ERR_STATE, "the box is not set; call gran_set_box before adding particles");
+    for (size_t i = 0; i < n; ++i)
+        for (int a = 0; a < 3; ++a) {
+            const double xa = x[3 * i + a];
+            if (!box_.periodic[a] && (xa < box_.lo[a] || xa > box_.hi[a]))
+                fail(GRAN_ERR_INVALID,
+                     "x[" + std::to_string(3 * i + a) + "] = " + num(xa) + " (particle " +
+                         std::to_string(i) + ") lies outside the non-periodic box along " +
+                         axis_name(a) + ", [" + num(box_.lo[a]) + ", " + num(box_.hi[a]) +
+                         "]; enlarge the box or move the particle");
+        }
+}
+
+void System::wrap_input(double *xs, int32_t *images, size_t n) const {
+    for (size_t i = 0; i < n; ++i)
+        for (int a = 0; a < 3; ++a)
+            if (!box_.wrap_far(a, xs[3 * i + a], images[3 * i + a]))
+                fail(GRAN_ERR_INVALID, "x[" + std::to_string(3 * i + a) + "] = " +
+                                           num(xs[3 * i + a]) +
+                                           " is too many box lengths away from the box");
+}
+
+void System::add_particles(size_t n, const double *x, const double *v, const double *omega,
+                           const double *radius, const double *density, int64_t *ids) {
+    require_in_box(x, n);
+    const size_t old_n = p_.size();
+    if (n > NeighborList::kMaxParticles - old_n)
+        fail(GRAN_ERR_RANGE, "adding " + std::to_string(n) + " particles would exceed the limit of " +
+                                 std::to_string(NeighborList::kMaxParticles));
+    std::vector<double> xs(x, x + 3 * n);
+    std::vector<int32_t> images(3 * n, 0);
+    wrap_input(xs.data(), images.data(), n);
+    try {
+        p_.resize(old_n + n);
+    } catch (...) {
+        p_.resize(old_n); // shrinking never allocates: back to the old state
+        throw;
+    }
+    const int64_t first_id = old_n ? p_.id[old_n - 1] + 1 : 0;
+    for (size_t k = 0; k < n; ++k) {
+        const size_t i = old_n + k;
+        for (int a = 0; a < 3; ++a) {
+            p_.x[3 * i + a] = xs[3 * k + a];
+            p_.image[3 * i + a] = images[3 * k + a];
+            p_.v[3 * i + a] = v ? v[3 * k + a] : 0.0;
+            p_.omega[3 * i + a] = omega ? omega[3 * k + a] : 0.0;
+        }
+        const double r = radius[k];
+        p_.radius[i] = r;
+        // the operation order of LAMMPS's read_data, for bitwise-equal masses
+        p_.mass[i] = density[k] * (4.0 * M_PI / 3.0 * r * r * r);
+        p_.id[i] = first_id + static_cast<int64_t>(k);
+        if (ids) ids[k] = p_.id[i];
+    }
+    needs_setup_ = true;
+}
+
+size_t System::index_of(int64_t id) const {
+    // storage is in ascending id order
+    const auto it = std::lower_bound(p_.id.begin(), p_.id.end(), id);
+    if (it == p_.id.end() || *it != id)
+        fail(GRAN_ERR_RANGE, "no particle has id " + std::to_string(id) + " (there are " +
+                                 std::to_string(p_.size()) + " particles)");
+    return static_cast<size_t>(it - p_.id.begin());
+}
+
+void System::set_frozen(size_t i, bool frozen) {
+    p_.frozen[i] = frozen;
+    if (frozen)
+        for (int k = 0; k < 3; ++k) p_.v[3 * i + k] = p_.omega[3 * i + k] = 0.0;
+    needs_setup_ = true;
+}
+
+void System::set_positions(const double *x) {
+    const size_t n = p_.size();
+    require_in_box(x, n);
+    std::vector<double> xs(x, x + 3 * n);
+    std::vector<int32_t> images(3 * n, 0);
+    wrap_input(xs.data(), images.data(), n);
+    std::copy(xs.begin(), xs.end(), p_.x.begin());
+    std::copy(images.begin(), images.end(), p_.image.begin());
+    needs_setup_ = true;
+}
+
+void System::require_still(const double *values, const char *what) const {
+    for (size_t i = 0; i < p_.size(); ++i)
+        for (int k = 0; k < 3; ++k)
+            if (p_.frozen[i] && values[3 * i + k] != 0.0)
+                fail(GRAN_ERR_INVALID, std::string(what) + "[" + std::to_string(3 * i + k) +
+                                           "] = " + num(values[3 * i + k]) + " but particle " +
+                                           std::to_string(p_.id[i]) +
+                                           " is frozen; give frozen particles 0");
+}
+
+void System::set_velocities(const double *v) {
+    require_still(v, "v");
+    std::copy(v, v + 3 * p_.size(), p_.v.begin());
+    needs_setup_ = true;
+}
+
+void System::set_omegas(const double *omega) {
+    require_still(omega, "omega");
+    std::copy(omega, omega + 3 * p_.size(), p_.omega.begin());
+    needs_setup_ = true;
+}
+
+void System::require_ready() const {
+    std::string missing;
+    if (!box_.defined) missing += " gran_set_box";
+    if (!(dt_ > 0.0)) missing += " gran_set_timestep";
+    if (!law_.defined) missing += " gran_set_pair_style";
+    if (!missing.empty())
+        fail(GRAN_ERR_STATE, "cannot step before the system is configured; call" + missing);
+}
+
+void System::rebuild_neighbors() {
+    NeighborList::check_box(p_, box_, skin_);
+    const size_t n = p_.size();
+    for (size_t i = 0; i < n; ++i)
+        for (int a = 0; a < 3; ++a) box_.wrap(a, p_.x[3 * i + a], p_.image[3 * i + a]);
+    neighbors_.build(p_, box_, skin_, law_.has_history());
+}
+
+void System::compute_forces(bool shear_update) {
+    std::fill(p_.force.begin(), p_.force.end(), 0.0);
+    std::fill(p_.torque.begin(), p_.torque.end(), 0.0);
+    const KernelParams kp{law_.kn,      law_.kt(),          law_.gamma_n, law_.gamma_t(),
+                          law_.xmu,     dt_,                law_.limit_damping, shear_update};
+    switch (law_.model) {
+    case GRAN_HOOKE: contacts_ = pair_forces<GRAN_HOOKE>(p_, neighbors_, kp); break;
+    case GRAN_HOOKE_HISTORY: contacts_ = pair_forces<GRAN_HOOKE_HISTORY>(p_, neighbors_, kp); break;
+    case GRAN_HERTZ_HISTORY: contacts_ = pair_forces<GRAN_HERTZ_HISTORY>(p_, neighbors_, kp); break;
+    case GRAN_HERTZIAN: contacts_ = pair_forces<GRAN_HERTZIAN>(p_, neighbors_, kp); break;
+    }
+    // gravity after contacts, then frozen particles report nothing (fix gravity, fix freeze)
+    const size_t n = p_.size();
+    for (size_t i = 0; i < n; ++i)
+        for (int k = 0; k < 3; ++k) p_.force[3 * i + k] += p_.mass[i] * gravity_[k];
+    for (size_t i = 0; i < n; ++i)
+        if (p_.frozen[i])
+            for (int k = 0; k < 3; ++k) p_.force[3 * i + k] = p_.torque[3 * i + k] = 0.0;
+}
+
+void System::check_stable() const {
+    const VelocityVerlet verlet(dt_);
+    const size_t i = verlet.first_unstable(p_, 0.5 * skin_);
+    if (i == p_.size()) return;
+    fail(GRAN_ERR_UNSTABLE,
+         "particle " + std::to_string(p_.id[i]) + " would move more than skin/2 = " +
+             num(0.5 * skin_) + " or reach a non-finite velocity in step " +
+             std::to_string(step_ + 1) + " (the system is left at step " +
+             std::to_string(step_) + "); use a smaller timestep or a larger skin");
+}
+
+void System::step(int64_t nsteps) {
+    require_ready();
+    if (nsteps == 0) return;
+    if (needs_setup_) {
+        // as LAMMPS's setup: fresh list, forces without advancing shear history
+        rebuild_neighbors();
+        compute_forces(false);
+        needs_setup_ = false;
+    }
+    const VelocityVerlet verlet(dt_);
+    for (int64_t s = 0; s < nsteps; ++s) {
+        check_stable();
+        verlet.initial(p_);
+        if (neighbors_.needs_rebuild(p_, skin_)) rebuild_neighbors();
+        compute_forces(true);
+        verlet.final(p_);
+        ++step_;
+        time_ += dt_;
+    }
+    // the last half kick of the call is checked here; earlier ones by check_stable
+    for (size_t i = 0; i < p_.size(); ++i)
+        for (int k = 0; k < 3; ++k)
+            if (!std::isfinite(p_.v[3 * i + k]) || !std::isfinite(p_.omega[3 * i + k]))
+                fail(GRAN_ERR_UNSTABLE, "particle " + std::to_string(p_.id[i]) +
+                                            " reached a non-finite velocity in step " +
+                                            std::to_string(step_) +
+                                            "; use a smaller timestep");
+}
+
+void System::wrapped(size_t i, double x[3], int32_t image[3]) const {
+    for (int a = 0; a < 3; ++a) {
+        x[a] = p_.x[3 * i + a];
+        image[a] = p_.image[3 * i + a];
+        box_.wrap(a, x[a], image[a]);
+    }
+}
+
+void System::energy(double &translational, double &rotational) const {
+    translational = rotational = 0.0;
+    for (size_t i = 0; i < p_.size(); ++i) {
+        double vv = 0.0, ww = 0.0;
+        for (int k = 0; k < 3; ++k) {
+            vv += p_.v[3 * i + k] * p_.v[3 * i + k];
+            ww += p_.omega[3 * i + k] * p_.omega[3 * i + k];
+        }
+        translational += 0.5 * p_.mass[i] * vv;
+        rotational += 0.5 * 0.4 * p_.mass[i] * p_.radius[i] * p_.radius[i] * ww;
+    }
+}
+
+} // namespace gran

@@ -1,0 +1,71 @@
+// A System owns particle storage, the contact law, the neighbor list with its
+// contact history, and the integrator settings, and advances them in time.
+// It checks state (box set, particle in box, ...); the C ABI layer checks the
+// arguments themselves.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "box.hpp"
+#include "contact.hpp"
+#include "neighbor.hpp"
+#include "particles.hpp"
+
+namespace gran {
+
+class System {
+public:
+    void set_box(const double lo[3], const double hi[3], const bool periodic[3]);
+    void set_timestep(double dt);
+    void set_gravity(const double g[3]);
+    void set_skin(double skin);
+    void set_pair_style(gran_model model, double kn, double gamma_n, double xmu, int dampflag);
+    void set_tangential(double kt, double gamma_t);
+    void set_limit_damping(bool on);
+
+    // Arrays as in gran_add_particles; v and omega may be null.
+    void add_particles(size_t n, const double *x, const double *v, const double *omega,
+                       const double *radius, const double *density, int64_t *ids);
+    void set_frozen(size_t index, bool frozen);
+    void set_positions(const double *x);
+    void set_velocities(const double *v);
+    void set_omegas(const double *omega);
+
+    void step(int64_t nsteps);
+
+    // Throws GRAN_ERR_RANGE for an id that names no particle.
+    size_t index_of(int64_t id) const;
+    const Particles &particles() const { return p_; }
+    // Position of particle i wrapped into the box, with its image counts.
+    void wrapped(size_t i, double x[3], int32_t image[3]) const;
+    void energy(double &translational, double &rotational) const;
+    int64_t current_step() const { return step_; }
+    double current_time() const { return time_; }
+    size_t contact_count() const { return contacts_; }
+
+private:
+    void require_ready() const;
+    void require_in_box(const double *x, size_t n) const;
+    void require_still(const double *values, const char *what) const;
+    // Wrap periodic coordinates of xs (3n values) into the box, setting images.
+    void wrap_input(double *xs, int32_t *images, size_t n) const;
+    void rebuild_neighbors();
+    void compute_forces(bool shear_update);
+    void check_stable() const;
+
+    Particles p_;
+    Box box_;
+    ContactLaw law_;
+    NeighborList neighbors_;
+    double dt_ = 0.0;
+    double skin_ = 0.1;
+    double gravity_[3] = {0, 0, 0};
+    int64_t step_ = 0;
+    double time_ = 0.0;
+    size_t contacts_ = 0;
+    // Set by every change of state: the next step starts with a setup evaluation.
+    bool needs_setup_ = true;
+};
+
+} // namespace gran
