@@ -1,0 +1,117 @@
+/* Shared helpers for the CMocka tests. Include after the CMocka prerequisites. */
+#ifndef GRAN_TEST_SUPPORT_H
+#define GRAN_TEST_SUPPORT_H
+
+#include <stdarg.h>
+#include <stddef.h>
+#include <setjmp.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <math.h>
+#include <cmocka.h>
+
+#include "gran.h"
+
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
+
+/* Nonzero under `make memcheck`, where tests may use fewer steps. */
+static inline int test_quick(void) { return getenv("GRAN_TEST_QUICK") != NULL; }
+
+/* Assert a status and that the error message mentions `needle`. */
+#define assert_status_msg(expr, expected, sys, needle)                                   \
+    do {                                                                                 \
+        gran_status st_ = (expr);                                                        \
+        if (st_ != (expected))                                                           \
+            fail_msg("%s returned %s (%d), expected %d; message: %s", #expr,             \
+                     gran_status_string(st_), (int)st_, (int)(expected),                 \
+                     gran_last_error(sys));                                              \
+        if (strstr(gran_last_error(sys), (needle)) == NULL)                              \
+            fail_msg("message of %s lacks \"%s\": %s", #expr, (needle),                  \
+                     gran_last_error(sys));                                              \
+    } while (0)
+
+#define assert_ok(expr, sys)                                                             \
+    do {                                                                                 \
+        gran_status st_ = (expr);                                                        \
+        if (st_ != GRAN_OK)                                                              \
+            fail_msg("%s failed: %s: %s", #expr, gran_status_string(st_),                \
+                     gran_last_error(sys));                                              \
+    } while (0)
+
+/* A system with a box, a timestep and a pair style: ready to step once it has particles. */
+static inline gran_system *make_system(const double lo[3], const double hi[3],
+                                       const int periodic[3], double dt, gran_model model,
+                                       double kn, double gamma_n, double xmu, int dampflag) {
+    gran_system *sys = NULL;
+    assert_int_equal(gran_create(&sys), GRAN_OK);
+    assert_ok(gran_set_box(sys, lo, hi, periodic), sys);
+    assert_ok(gran_set_timestep(sys, dt), sys);
+    assert_ok(gran_set_pair_style(sys, model, kn, gamma_n, xmu, dampflag), sys);
+    return sys;
+}
+
+/* Everything observable about the particles, for "unchanged" and "identical" checks. */
+typedef struct {
+    size_t n;
+    int64_t step;
+    double *x, *v, *omega, *f, *t, *r, *m;
+    int32_t *image;
+} snapshot;
+
+static inline snapshot take_snapshot(const gran_system *sys) {
+    snapshot s;
+    size_t n = gran_count(sys);
+    size_t cap = n ? n : 1;
+    s.n = n;
+    s.step = gran_current_step(sys);
+    s.x = calloc(3 * cap, sizeof(double));
+    s.v = calloc(3 * cap, sizeof(double));
+    s.omega = calloc(3 * cap, sizeof(double));
+    s.f = calloc(3 * cap, sizeof(double));
+    s.t = calloc(3 * cap, sizeof(double));
+    s.r = calloc(cap, sizeof(double));
+    s.m = calloc(cap, sizeof(double));
+    s.image = calloc(3 * cap, sizeof(int32_t));
+    assert_int_equal(gran_get_positions(sys, s.x, cap), GRAN_OK);
+    assert_int_equal(gran_get_velocities(sys, s.v, cap), GRAN_OK);
+    assert_int_equal(gran_get_omegas(sys, s.omega, cap), GRAN_OK);
+    assert_int_equal(gran_get_forces(sys, s.f, cap), GRAN_OK);
+    assert_int_equal(gran_get_torques(sys, s.t, cap), GRAN_OK);
+    assert_int_equal(gran_get_radii(sys, s.r, cap), GRAN_OK);
+    assert_int_equal(gran_get_masses(sys, s.m, cap), GRAN_OK);
+    assert_int_equal(gran_get_images(sys, s.image, cap), GRAN_OK);
+    return s;
+}
+
+static inline void free_snapshot(snapshot *s) {
+    free(s->x); free(s->v); free(s->omega); free(s->f); free(s->t);
+    free(s->r); free(s->m); free(s->image);
+}
+
+/* Bitwise equality of two snapshots. */
+static inline void assert_snapshots_identical(const snapshot *a, const snapshot *b) {
+    assert_int_equal(a->n, b->n);
+    assert_int_equal(a->step, b->step);
+    size_t n = a->n;
+    assert_memory_equal(a->x, b->x, 3 * n * sizeof(double) + (n == 0));
+    assert_memory_equal(a->v, b->v, 3 * n * sizeof(double) + (n == 0));
+    assert_memory_equal(a->omega, b->omega, 3 * n * sizeof(double) + (n == 0));
+    assert_memory_equal(a->f, b->f, 3 * n * sizeof(double) + (n == 0));
+    assert_memory_equal(a->t, b->t, 3 * n * sizeof(double) + (n == 0));
+    assert_memory_equal(a->r, b->r, n * sizeof(double) + (n == 0));
+    assert_memory_equal(a->m, b->m, n * sizeof(double) + (n == 0));
+    assert_memory_equal(a->image, b->image, 3 * n * sizeof(int32_t) + (n == 0));
+}
+
+/* Assert that a system's state equals an earlier snapshot, bit for bit. */
+static inline void assert_unchanged(const gran_system *sys, const snapshot *before) {
+    snapshot now = take_snapshot(sys);
+    assert_snapshots_identical(before, &now);
+    free_snapshot(&now);
+}
+
+#endif
