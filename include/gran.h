@@ -518,6 +518,15 @@ GRAN_API gran_status gran_get_energy(const gran_system *sys, double *ke_translat
  */
 GRAN_API size_t gran_contact_count(const gran_system *sys);
 
+/**
+ * @brief Number of particle pairs in the neighbor list (closer than Ri + Rj + skin at the
+ *        last rebuild, frozen pairs excluded): the half-list size LAMMPS reports as
+ *        "Total # of neighbors". Useful for tuning the skin.
+ * @param[in] sys The system; NULL gives 0.
+ * @return The number of listed pairs.
+ */
+GRAN_API size_t gran_neighbor_count(const gran_system *sys);
+
 /** @} */
 
 #ifdef __cplusplus

@@ -429,4 +429,6 @@ gran_status gran_get_energy(const gran_system *sys, double *ke_translational,
 
 size_t gran_contact_count(const gran_system *sys) { return sys ? sys->sys.contact_count() : 0; }
 
+size_t gran_neighbor_count(const gran_system *sys) { return sys ? sys->sys.neighbor_count() : 0; }
+
 } // extern "C"

@@ -35,6 +35,7 @@ public:
     // Throws GRAN_ERR_STATE when a periodic axis is shorter than three cells.
     static void check_box(const Particles &p, const Box &box, double skin);
 
+    size_t size() const { return entry_.size(); }
     size_t rows() const { return row_start_.empty() ? 0 : row_start_.size() - 1; }
     size_t row_begin(size_t i) const { return row_start_[i]; }
     size_t row_end(size_t i) const { return row_start_[i + 1]; }

@@ -43,6 +43,7 @@ public:
     int64_t current_step() const { return step_; }
     double current_time() const { return time_; }
     size_t contact_count() const { return contacts_; }
+    size_t neighbor_count() const { return neighbors_.size(); }
 
 private:
     void require_ready() const;

@@ -1,0 +1,249 @@
+/* Chute-flow benchmark: ~32,000 monodisperse spheres (d = 1) flowing down a 40 x 20
+ * periodic cell over a frozen rough base, gravity tilted 26 degrees, gran/hooke/history
+ * kn = 2e5, gamma_n = 50, xmu = 0.5, dampflag 0, dt = 1e-4, skin 0.1: the setup of
+ * LAMMPS's bench/in.chute.
+ *
+ * The dense flowing state is built once by letting a lattice collapse and flow, and
+ * cached in build/bench/; later runs start from the cache. Prints ns per
+ * particle-step over 1000 steps and the peak memory per particle. */
+#define _POSIX_C_SOURCE 199309L
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "gran.h"
+
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
+
+enum { NX = 40, NY = 20, LAYERS = 39, SETTLE_STEPS = 16000, FLOW_STEPS = 5000, TIMED_STEPS = 1000 };
+static const char *CACHE = "build/bench/chute-32000.state";
+static const double LO[3] = {0, 0, -2}, HI[3] = {NX, NY, 60};
+
+typedef struct {
+    size_t n;
+    double *x, *v, *omega;
+    unsigned char *frozen;
+} state;
+
+static void check(gran_status st, const gran_system *sys, const char *what) {
+    if (st != GRAN_OK) {
+        fprintf(stderr, "%s failed: %s: %s\n", what, gran_status_string(st), gran_last_error(sys));
+        exit(1);
+    }
+}
+
+static double now(void) {
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+
+/* Resident-set figures from /proc, in bytes (0 where unavailable). */
+static double proc_status_bytes(const char *key) {
+    FILE *f = fopen("/proc/self/status", "r");
+    char line[256];
+    double kb = 0;
+    if (!f) return 0;
+    while (fgets(line, sizeof line, f))
+        if (strncmp(line, key, strlen(key)) == 0) kb = atof(line + strlen(key) + 1);
+    fclose(f);
+    return kb * 1024.0;
+}
+
+static void reset_peak_rss(void) {
+    FILE *f = fopen("/proc/self/clear_refs", "w");
+    if (f) {
+        fputs("5", f);
+        fclose(f);
+    }
+}
+
+static uint64_t rng = 2024;
+static double uniform(void) {
+    uint64_t z = (rng += 0x9e3779b97f4a7c15ULL);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    return (double)((z ^ (z >> 31)) >> 11) * (1.0 / 9007199254740992.0);
+}
+
+/* tilt: gravity angle in degrees; dt and gamma_n differ while the bed settles. */
+static gran_system *make_chute(const state *s, double tilt, double dt, double gamma_n) {
+    gran_system *sys = NULL;
+    const int periodic[3] = {1, 1, 0};
+    const double theta = tilt * M_PI / 180.0;
+    const double g[3] = {sin(theta), 0.0, -cos(theta)};
+    double *radius = malloc(s->n * sizeof(double)), *density = malloc(s->n * sizeof(double));
+    for (size_t i = 0; i < s->n; ++i) {
+        radius[i] = 0.5;
+        density[i] = 1.0;
+    }
+    check(gran_create(&sys), NULL, "gran_create");
+    check(gran_set_box(sys, LO, HI, periodic), sys, "gran_set_box");
+    check(gran_set_timestep(sys, dt), sys, "gran_set_timestep");
+    check(gran_set_skin(sys, 0.1), sys, "gran_set_skin");
+    check(gran_set_gravity(sys, g), sys, "gran_set_gravity");
+    check(gran_set_pair_style(sys, GRAN_HOOKE_HISTORY, 2e5, gamma_n, 0.5, 0), sys, "pair style");
+    check(gran_add_particles(sys, s->n, s->x, s->v, s->omega, radius, density, NULL), sys,
+          "gran_add_particles");
+    for (size_t i = 0; i < s->n; ++i)
+        if (s->frozen[i]) check(gran_set_frozen(sys, (int64_t)i, 1), sys, "gran_set_frozen");
+    free(radius);
+    free(density);
+    return sys;
+}
+
+static void allocate(state *s, size_t n) {
+    s->n = n;
+    s->x = calloc(3 * n, sizeof(double));
+    s->v = calloc(3 * n, sizeof(double));
+    s->omega = calloc(3 * n, sizeof(double));
+    s->frozen = calloc(n, 1);
+}
+
+static void release(state *s) {
+    free(s->x); free(s->v); free(s->omega); free(s->frozen);
+}
+
+/* A rough frozen base (a square lattice with random heights) under square layers of
+ * free spheres with small random velocities. */
+static state initial_lattice(void) {
+    state s;
+    allocate(&s, (size_t)NX * NY * (LAYERS + 1));
+    size_t i = 0;
+    for (int k = 0; k <= LAYERS; ++k) {
+        /* each layer shifted at random, so that it falls into the hollows of the one below */
+        const double shift[2] = {uniform(), uniform()};
+        for (int j = 0; j < NY; ++j)
+            for (int l = 0; l < NX; ++l, ++i) {
+                s.x[3 * i] = l + 0.5 + (k ? shift[0] : 0.0);
+                s.x[3 * i + 1] = j + 0.5 + (k ? shift[1] : 0.0);
+                s.x[3 * i + 2] = k == 0 ? 0.4 * uniform() : 0.4 + k * 1.0;
+                s.frozen[i] = k == 0;
+                for (int d = 0; d < 3 && k > 0; ++d) s.v[3 * i + d] = 0.5 * (uniform() - 0.5);
+            }
+    }
+    return s;
+}
+
+/* Unwrapped state of a system, so that re-adding it restores the images. */
+static state capture(const gran_system *sys) {
+    state s;
+    allocate(&s, gran_count(sys));
+    int32_t *image = malloc(3 * s.n * sizeof(int32_t));
+    check(gran_get_positions(sys, s.x, s.n), sys, "positions");
+    check(gran_get_images(sys, image, s.n), sys, "images");
+    check(gran_get_velocities(sys, s.v, s.n), sys, "velocities");
+    check(gran_get_omegas(sys, s.omega, s.n), sys, "omegas");
+    for (size_t i = 0; i < s.n; ++i) {
+        int frozen;
+        check(gran_get_frozen(sys, (int64_t)i, &frozen), sys, "frozen");
+        s.frozen[i] = (unsigned char)frozen;
+        for (int d = 0; d < 3; ++d) s.x[3 * i + d] += image[3 * i + d] * (HI[d] - LO[d]);
+    }
+    free(image);
+    return s;
+}
+
+static int load(state *s) {
+    FILE *f = fopen(CACHE, "rb");
+    uint64_t n;
+    if (!f) return 0;
+    int ok = fread(&n, sizeof n, 1, f) == 1 && n > 0 && n < 100000000;
+    if (ok) {
+        allocate(s, (size_t)n);
+        ok = fread(s->x, sizeof(double), 3 * n, f) == 3 * n &&
+             fread(s->v, sizeof(double), 3 * n, f) == 3 * n &&
+             fread(s->omega, sizeof(double), 3 * n, f) == 3 * n &&
+             fread(s->frozen, 1, n, f) == n;
+        if (!ok) release(s);
+    }
+    fclose(f);
+    return ok;
+}
+
+static void save(const state *s) {
+    FILE *f = fopen(CACHE, "wb");
+    uint64_t n = s->n;
+    if (!f) {
+        perror(CACHE);
+        return;
+    }
+    fwrite(&n, sizeof n, 1, f);
+    fwrite(s->x, sizeof(double), 3 * n, f);
+    fwrite(s->v, sizeof(double), 3 * n, f);
+    fwrite(s->omega, sizeof(double), 3 * n, f);
+    fwrite(s->frozen, 1, n, f);
+    fclose(f);
+}
+
+static void report(const gran_system *sys) {
+    double ket, ker;
+    const double n = (double)gran_count(sys);
+    check(gran_get_energy(sys, &ket, &ker), sys, "energy");
+    printf("  step %6lld  KE/particle %9.4g  contacts/particle %.2f  neighbors/particle %.2f\n",
+           (long long)gran_current_step(sys), (ket + ker) / n, gran_contact_count(sys) / n,
+           gran_neighbor_count(sys) / n);
+}
+
+/* Settle the layers into a dense bed under vertical gravity, with heavy damping and a
+ * coarse step (only the packing matters here), then tilt to 26 degrees with the
+ * benchmark's own parameters until it flows. */
+static void build_cache(void) {
+    state lattice = initial_lattice();
+    gran_system *sys = make_chute(&lattice, 0.0, 2.5e-4, 500.0);
+    release(&lattice);
+    printf("building the dense flowing state once (cached in %s)\n", CACHE);
+    for (int k = 0; k < 5; ++k) {
+        check(gran_step(sys, SETTLE_STEPS / 5), sys, "settling");
+        report(sys);
+    }
+    state settled = capture(sys);
+    gran_destroy(sys);
+    sys = make_chute(&settled, 26.0, 1e-4, 50.0);
+    release(&settled);
+    for (int k = 0; k < 5; ++k) {
+        check(gran_step(sys, FLOW_STEPS / 5), sys, "flowing");
+        report(sys);
+    }
+    state flowing = capture(sys);
+    gran_destroy(sys);
+    save(&flowing);
+    release(&flowing);
+}
+
+int main(void) {
+    state s;
+    if (!load(&s)) {
+        build_cache();
+        if (!load(&s)) {
+            fprintf(stderr, "cannot read back %s\n", CACHE);
+            return 1;
+        }
+    }
+    const double baseline = proc_status_bytes("VmRSS:");
+    gran_system *sys = make_chute(&s, 26.0, 1e-4, 50.0);
+    const size_t n = s.n;
+    release(&s);
+    check(gran_step(sys, 100), sys, "warm-up"); /* contact history forms again */
+    reset_peak_rss();
+
+    const double t0 = now();
+    check(gran_step(sys, TIMED_STEPS), sys, "timed run");
+    const double elapsed = now() - t0;
+    const double peak = proc_status_bytes("VmHWM:");
+
+    printf("chute flow, %zu particles, gran/hooke/history, %d steps\n", n, TIMED_STEPS);
+    printf("  contacts per particle      %.3f\n", (double)gran_contact_count(sys) / n);
+    printf("  neighbors per particle     %.3f  (half list, within d + skin)\n",
+           (double)gran_neighbor_count(sys) / n);
+    printf("  ns per particle-step       %.1f\n", 1e9 * elapsed / ((double)n * TIMED_STEPS));
+    printf("  peak bytes per particle    %.0f  (peak RSS %.1f MiB less %.1f MiB before the system)\n",
+           (peak - baseline) / n, peak / 1048576.0, baseline / 1048576.0);
+    gran_destroy(sys);
+    return 0;
+}
