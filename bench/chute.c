@@ -232,16 +232,24 @@ int main(void) {
     check(gran_step(sys, 100), sys, "warm-up"); /* contact history forms again */
     reset_peak_rss();
 
-    const double t0 = now();
-    check(gran_step(sys, TIMED_STEPS), sys, "timed run");
-    const double elapsed = now() - t0;
+    /* 1000 steps in blocks of 100: the total, and the fastest block, which is the
+       figure least disturbed by other load on a shared machine */
+    double elapsed = 0.0, best = 1e300;
+    for (int block = 0; block < TIMED_STEPS / 100; ++block) {
+        const double t0 = now();
+        check(gran_step(sys, 100), sys, "timed run");
+        const double dt = now() - t0;
+        elapsed += dt;
+        if (dt < best) best = dt;
+    }
     const double peak = proc_status_bytes("VmHWM:");
 
     printf("chute flow, %zu particles, gran/hooke/history, %d steps\n", n, TIMED_STEPS);
     printf("  contacts per particle      %.3f\n", (double)gran_contact_count(sys) / n);
     printf("  neighbors per particle     %.3f  (half list, within d + skin)\n",
            (double)gran_neighbor_count(sys) / n);
-    printf("  ns per particle-step       %.1f\n", 1e9 * elapsed / ((double)n * TIMED_STEPS));
+    printf("  ns per particle-step       %.1f  (fastest 100-step block %.1f)\n",
+           1e9 * elapsed / ((double)n * TIMED_STEPS), 1e9 * best / ((double)n * 100));
     printf("  peak bytes per particle    %.0f  (peak RSS %.1f MiB less %.1f MiB before the system)\n",
            (peak - baseline) / n, peak / 1048576.0, baseline / 1048576.0);
     gran_destroy(sys);

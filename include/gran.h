@@ -139,9 +139,10 @@ GRAN_API int gran_version_number(void);
  * @brief Set the simulation box and its periodicity.
  *
  * On a periodic axis, positions are wrapped into [lo, hi) and image counts are kept.
- * On a non-periodic axis, [lo, hi] is the starting extent that particles must lie in when
- * added; the neighbor grid then follows particles that move past it. The box must be set
- * before particles are added, and cannot be changed once there are particles.
+ * On a non-periodic axis, [lo, hi] is the extent that particles must lie in when added or
+ * placed; there is no wall, and particles that later move past it are still simulated.
+ * The box must be set before particles are added, and cannot be changed once there are
+ * particles.
  * @param[in,out] sys      The system.
  * @param[in]      lo       Lower corner, 3 values.
  * @param[in]      hi       Upper corner, 3 values, each greater than @p lo.
@@ -156,7 +157,8 @@ GRAN_API gran_status gran_set_box(gran_system *sys, const double lo[3], const do
 /**
  * @brief Set the fixed integration timestep.
  *
- * Pick about 1/50 of the contact time (see the physics documentation).
+ * Pick at most 1/50 of the shortest contact time; for the Hooke models that is
+ * pi / sqrt(kn/meff - gamma_n^2/4) (see @ref physics_timestep "Choosing a timestep").
  * @param[in,out] sys The system.
  * @param[in]      dt  Timestep, finite and > 0.
  * @return ::GRAN_OK on success.
@@ -238,9 +240,11 @@ GRAN_API gran_status gran_set_limit_damping(gran_system *sys, int on);
 GRAN_API gran_status gran_model_from_name(const char *name, gran_model *out);
 
 /**
- * @brief Today's LAMMPS style name of a model.
+ * @brief The LAMMPS style name of a model.
  * @param[in] model Any value.
- * @return A static string such as "gran/hooke/history", or "unknown" for other values.
+ * @return A static string: today's name, such as "gran/hooke/history"; "gran/hertzian"
+ *         for ::GRAN_HERTZIAN, which today's LAMMPS no longer has; "unknown" for values
+ *         outside the enum.
  */
 GRAN_API const char *gran_model_name(gran_model model);
 
@@ -279,6 +283,7 @@ GRAN_API gran_status gran_set_threads(gran_system *sys, int nthreads);
  * @retval GRAN_ERR_INVALID NULL handle or required array, non-finite value, radius or
  *                          density <= 0, or a particle outside the box on a non-periodic axis.
  * @retval GRAN_ERR_STATE   The box has not been set.
+ * @retval GRAN_ERR_RANGE   The system would exceed 2^27 particles.
  * @retval GRAN_ERR_NOMEM   Allocation failed.
  */
 GRAN_API gran_status gran_add_particles(gran_system *sys, size_t n, const double *x,
@@ -365,8 +370,16 @@ GRAN_API gran_status gran_set_omegas(gran_system *sys, const double *omega, size
  *
  * The first step after any change of state begins with a setup force evaluation that
  * does not advance shear history. Calling gran_step(sys, 1) n times gives bitwise the
- * same state as gran_step(sys, n). On ::GRAN_ERR_UNSTABLE the system is left at the end
- * of the last complete step, which the message names along with the particle.
+ * same state as gran_step(sys, n). Steps completed before a failure are kept.
+ *
+ * Before each step, the step is checked: if a particle would move more than skin/2 or
+ * reach a non-finite velocity, the call fails with ::GRAN_ERR_UNSTABLE and the system is
+ * left exactly at the end of the last complete step (the message names the particle and
+ * the step). A non-finite velocity produced by the last half kick of the call is
+ * reported after that step, which is then kept.
+ * If memory runs out while the neighbor list is rebuilt in the middle of a step, the
+ * call fails with ::GRAN_ERR_NOMEM after that step's drift; the system stays consistent
+ * and the next call restarts from a setup evaluation.
  * @param[in,out] sys    The system; box, timestep and pair style must be set.
  * @param[in]      nsteps Number of steps, >= 0.
  * @return ::GRAN_OK on success.

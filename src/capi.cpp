@@ -244,7 +244,7 @@ gran_status gran_set_tangential(gran_system *sys, double kt, double gamma_t) {
 gran_status gran_set_limit_damping(gran_system *sys, int on) {
     GRAN_REQUIRE_HANDLE(sys);
     return guarded(sys, [&] {
-        need_flag(on, "on");
+        need_flag(on, "limit_damping flag on");
         sys->sys.set_limit_damping(on != 0);
     });
 }

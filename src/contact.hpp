@@ -50,7 +50,7 @@ inline double hertz_factor(double delta, double radi, double radj, double radsum
 // pair's history (3 values, ignored for GRAN_HOOKE). On return fij is the force on i
 // (j gets -fij) and tor is the torque term: torque_i -= radi*tor, torque_j -= radj*tor.
 template <gran_model M>
-inline void contact_force(const KernelParams &p, const double del[3], double rsq,
+[[gnu::always_inline]] inline void contact_force(const KernelParams &p, const double del[3], double rsq,
                           double radi, double radj, const double *vi, const double *vj,
                           const double *wi, const double *wj, double meff,
                           double *shear, double fij[3], double tor[3]) {
@@ -88,13 +88,16 @@ inline void contact_force(const KernelParams &p, const double del[3], double rsq
         (void)shear;
         const double vrel = std::sqrt(vtr[0] * vtr[0] + vtr[1] * vtr[1] + vtr[2] * vtr[2]);
         const double fsmag = meff * p.gamma_t * vrel;
-        const double ft = vrel != 0.0 ? (fn < fsmag ? fn : fsmag) / vrel : 0.0;
+        // selects rather than branches: whether a contact slides is unpredictable, and
+        // the safe denominator keeps trapping floating-point environments quiet
+        const double capped = (fn < fsmag ? fn : fsmag) / (vrel != 0.0 ? vrel : 1.0);
+        const double ft = vrel != 0.0 ? capped : 0.0;
         for (int k = 0; k < 3; ++k) fs[k] = -ft * vtr[k];
     } else {
         if (p.shear_update)
             for (int k = 0; k < 3; ++k) shear[k] += vtr[k] * p.dt;
-        const double shrmag =
-            std::sqrt(shear[0] * shear[0] + shear[1] * shear[1] + shear[2] * shear[2]);
+        // LAMMPS tests sqrt(|s|^2) != 0, which holds exactly when |s|^2 != 0
+        const double shrmag_sq = shear[0] * shear[0] + shear[1] * shear[1] + shear[2] * shear[2];
 
         // keep the history in the current tangent plane
         const double rsht = (shear[0] * del[0] + shear[1] * del[1] + shear[2] * del[2]) * rsqinv;
@@ -108,10 +111,11 @@ inline void contact_force(const KernelParams &p, const double del[3], double rsq
             else fs[k] = -poly * elastic_viscous;
         }
 
-        // Coulomb: rescale history and force so that |Ft| = xmu |Fn|
+        // Coulomb: rescale history and force so that |Ft| = xmu |Fn|, where history
+        // exists; with no history to rescale, there is no tangential force.
         const double fsmag = std::sqrt(fs[0] * fs[0] + fs[1] * fs[1] + fs[2] * fs[2]);
         if (fsmag > fn) {
-            if (shrmag != 0.0) {
+            if (shrmag_sq != 0.0) {
                 const double ratio = fn / fsmag;
                 if (p.kt != 0.0) {
                     for (int k = 0; k < 3; ++k) {

@@ -92,9 +92,9 @@ void NeighborList::check_box(const Particles &p, const Box &box, double skin) {
     for (int a = 0; a < 3; ++a) {
         if (box.periodic[a] && box.length(a) < 3.0 * cutoff)
             fail(GRAN_ERR_STATE,
-                 "periodic box length " + std::to_string(box.length(a)) + " along axis " +
-                     std::to_string(a) + " is shorter than 3 x (largest diameter + skin) = " +
-                     std::to_string(3.0 * cutoff) +
+                 std::string("periodic box length ") + num(box.length(a)) + " along " +
+                     "xyz"[a] + " is shorter than 3 x (largest diameter + skin) = " +
+                     num(3.0 * cutoff) +
                      "; enlarge the box, or make the axis non-periodic");
     }
 }

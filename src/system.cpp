@@ -18,7 +18,7 @@ const char *axis_name(int a) { return a == 0 ? "x" : a == 1 ? "y" : "z"; }
 // All contacts of one model: the kernel is a template so that each model's loop is
 // compiled without per-pair branching on the model.
 template <gran_model M>
-size_t pair_forces(Particles &p, NeighborList &list, const KernelParams &kp) {
+size_t pair_forces(Particles &p, NeighborList &list, const KernelParams kp) {
     const double *x = p.x.data(), *v = p.v.data(), *w = p.omega.data();
     const double *radius = p.radius.data(), *mass = p.mass.data();
     const unsigned char *frozen = p.frozen.data();
@@ -126,7 +126,7 @@ void System::require_in_box(const double *x, size_t n) const {
             if (!box_.periodic[a] && (xa < box_.lo[a] || xa > box_.hi[a]))
                 fail(GRAN_ERR_INVALID,
                      "x[" + std::to_string(3 * i + a) + "] = " + num(xa) + " (particle " +
-                         std::to_string(i) + ") lies outside the non-periodic box along " +
+                         std::to_string(i) + " of this call) lies outside the non-periodic box along " +
                          axis_name(a) + ", [" + num(box_.lo[a]) + ", " + num(box_.hi[a]) +
                          "]; enlarge the box or move the particle");
         }
@@ -277,16 +277,39 @@ void System::step(int64_t nsteps) {
     require_ready();
     if (nsteps == 0) return;
     if (needs_setup_) {
-        // as LAMMPS's setup: fresh list, forces without advancing shear history
+        // As LAMMPS's setup: a fresh list, and forces without advancing shear history.
+        // If the first step is then refused, the forces from before come back, so that
+        // the failed call changes nothing that can be observed.
+        std::vector<double> force(p_.force), torque(p_.torque);
+        const size_t contacts = contacts_;
         rebuild_neighbors();
         compute_forces(false);
+        try {
+            check_stable();
+        } catch (const Error &) {
+            p_.force.swap(force);
+            p_.torque.swap(torque);
+            contacts_ = contacts;
+            throw;
+        }
         needs_setup_ = false;
     }
     const VelocityVerlet verlet(dt_);
     for (int64_t s = 0; s < nsteps; ++s) {
         check_stable();
         verlet.initial(p_);
-        if (neighbors_.needs_rebuild(p_, skin_)) rebuild_neighbors();
+        if (neighbors_.needs_rebuild(p_, skin_)) {
+            try {
+                rebuild_neighbors();
+            } catch (const std::bad_alloc &) {
+                // mid-step: the next call starts again from a setup evaluation
+                needs_setup_ = true;
+                fail(GRAN_ERR_NOMEM, "out of memory rebuilding the neighbor list in step " +
+                                         std::to_string(step_ + 1) +
+                                         "; the system was left after that step's drift and "
+                                         "restarts with a setup evaluation");
+            }
+        }
         compute_forces(true);
         verlet.final(p_);
         ++step_;
