@@ -73,18 +73,6 @@ Grid make_grid(const Particles &p, const Box &box, double skin) {
     return g;
 }
 
-// Merge the history of one row: both rows are sorted by partner index.
-void carry_row(const uint32_t *old_e, const double *old_h, size_t old_n,
-               const uint32_t *new_e, double *new_h, size_t new_n) {
-    size_t a = 0;
-    for (size_t b = 0; b < new_n && a < old_n; ++b) {
-        const uint32_t j = NeighborList::partner(new_e[b]);
-        while (a < old_n && NeighborList::partner(old_e[a]) < j) ++a;
-        if (a < old_n && NeighborList::partner(old_e[a]) == j)
-            std::copy(old_h + 3 * a, old_h + 3 * a + 3, new_h + 3 * b);
-    }
-}
-
 } // namespace
 
 void NeighborList::check_box(const Particles &p, const Box &box, double skin) {
@@ -99,105 +87,133 @@ void NeighborList::check_box(const Particles &p, const Box &box, double skin) {
     }
 }
 
+namespace {
+
+// Particles binned by cell (a counting sort), for the stencil search.
+struct Bins {
+    std::vector<uint32_t> start, particles; // start: one per cell, plus an end
+
+    Bins(const Particles &p, const Grid &g) : start(g.total() + 1, 0), particles(p.size()) {
+        const size_t n = p.size();
+        for (size_t i = 0; i < n; ++i) ++start[cell_of(p, g, i) + 1];
+        for (size_t c = 0; c < g.total(); ++c) start[c + 1] += start[c];
+        std::vector<uint32_t> fill(start.begin(), start.end() - 1);
+        for (size_t i = 0; i < n; ++i)
+            particles[fill[cell_of(p, g, i)]++] = static_cast<uint32_t>(i);
+    }
+    static size_t cell_of(const Particles &p, const Grid &g, size_t i) {
+        const double *xi = &p.x[3 * i];
+        return g.flat(g.cell_of(0, xi[0]), g.cell_of(1, xi[1]), g.cell_of(2, xi[2]));
+    }
+};
+
+// Call visit(entry) for each partner j > i of particle i closer than Ri + Rj + skin,
+// with the image shift code packed into the entry. Frozen pairs are skipped.
+template <class Visit>
+void for_each_partner(const Particles &p, const Grid &g, const Bins &bins,
+                      const double (*shift)[3], double skin, size_t i, Visit &&visit) {
+    const double *xi = &p.x[3 * i];
+    const long ci[3] = {g.cell_of(0, xi[0]), g.cell_of(1, xi[1]), g.cell_of(2, xi[2])};
+    for (int dz = -1; dz <= 1; ++dz)
+        for (int dy = -1; dy <= 1; ++dy)
+            for (int dx = -1; dx <= 1; ++dx) {
+                const int d[3] = {dx, dy, dz};
+                long c[3];
+                int s[3];
+                bool inside = true;
+                for (int a = 0; a < 3; ++a) {
+                    c[a] = ci[a] + d[a];
+                    s[a] = c[a] < 0 ? -1 : c[a] >= g.cells[a] ? 1 : 0;
+                    if (s[a] != 0 && !g.periodic[a]) inside = false;
+                    c[a] -= s[a] * g.cells[a];
+                }
+                if (!inside) continue;
+                const uint32_t code = (s[0] + 1) + 3 * (s[1] + 1) + 9 * (s[2] + 1);
+                const double *sh = shift[code];
+                const size_t cell = g.flat(c[0], c[1], c[2]);
+                for (uint32_t k = bins.start[cell]; k < bins.start[cell + 1]; ++k) {
+                    const uint32_t j = bins.particles[k];
+                    if (j <= i || (p.frozen[i] && p.frozen[j])) continue;
+                    const double cut = p.radius[i] + p.radius[j] + skin;
+                    double rsq = 0.0;
+                    for (int a = 0; a < 3; ++a) {
+                        const double del = xi[a] - (p.x[3 * j + a] + sh[a]);
+                        rsq += del * del;
+                    }
+                    if (rsq < cut * cut) visit(j | (code << 27));
+                }
+            }
+}
+
+} // namespace
+
 void NeighborList::build(const Particles &p, const Box &box, double skin, bool keep_history) {
     check_box(p, box, skin);
     const size_t n = p.size();
-    const Grid g = make_grid(p, box, skin);
 
-    // bin particles: counting sort by cell
-    std::vector<uint32_t> cell_start(g.total() + 1, 0), cell_of(n), binned(n);
-    for (size_t i = 0; i < n; ++i) {
-        const double *xi = &p.x[3 * i];
-        const size_t c = g.flat(g.cell_of(0, xi[0]), g.cell_of(1, xi[1]), g.cell_of(2, xi[2]));
-        cell_of[i] = static_cast<uint32_t>(c);
-        ++cell_start[c + 1];
-    }
-    for (size_t c = 0; c < g.total(); ++c) cell_start[c + 1] += cell_start[c];
-    {
-        std::vector<uint32_t> fill(cell_start.begin(), cell_start.end() - 1);
-        for (size_t i = 0; i < n; ++i) binned[fill[cell_of[i]]++] = static_cast<uint32_t>(i);
-    }
+    // Set aside the history of touching pairs and release the old list before the
+    // new one is allocated: peak memory is then one list, not two. Should anything
+    // below fail, the history waits in carried_ for the next build.
+    for (size_t i = 0; i < rows() && !history_.empty(); ++i)
+        for (size_t e = row_start_[i]; e < row_start_[i + 1]; ++e) {
+            const double *s = &history_[3 * e];
+            if (s[0] != 0.0 || s[1] != 0.0 || s[2] != 0.0)
+                carried_.push_back({static_cast<uint32_t>(i), partner(entry_[e]), {s[0], s[1], s[2]}});
+        }
+    std::vector<uint32_t>().swap(entry_);
+    std::vector<double>().swap(history_);
+    std::vector<uint32_t>().swap(row_start_);
+    std::vector<double>().swap(xhold_);
 
     for (int code = 0; code < 27; ++code) {
         const int s[3] = {code % 3 - 1, (code / 3) % 3 - 1, code / 9 - 1};
         for (int a = 0; a < 3; ++a) shift_[code][a] = s[a] * box.length(a);
     }
+    const Grid g = make_grid(p, box, skin);
+    const Bins bins(p, g);
 
-    std::vector<size_t> new_start(n + 1, 0);
-    std::vector<uint32_t> new_entry;
-    new_entry.reserve(entry_.size() + entry_.size() / 8 + n);
-
+    // count, then fill: the list is allocated at its exact size
+    std::vector<uint32_t> start(n + 1, 0);
     for (size_t i = 0; i < n; ++i) {
-        const double *xi = &p.x[3 * i];
-        const double ri = p.radius[i];
-        const long ci[3] = {g.cell_of(0, xi[0]), g.cell_of(1, xi[1]), g.cell_of(2, xi[2])};
-        const size_t row = new_entry.size();
-        for (int dz = -1; dz <= 1; ++dz)
-            for (int dy = -1; dy <= 1; ++dy)
-                for (int dx = -1; dx <= 1; ++dx) {
-                    const int d[3] = {dx, dy, dz};
-                    long c[3];
-                    int s[3];
-                    bool inside = true;
-                    for (int a = 0; a < 3; ++a) {
-                        c[a] = ci[a] + d[a];
-                        s[a] = 0;
-                        if (c[a] < 0) {
-                            if (!g.periodic[a]) inside = false;
-                            c[a] += g.cells[a];
-                            s[a] = -1;
-                        } else if (c[a] >= g.cells[a]) {
-                            if (!g.periodic[a]) inside = false;
-                            c[a] -= g.cells[a];
-                            s[a] = 1;
-                        }
-                    }
-                    if (!inside) continue;
-                    const uint32_t code = (s[0] + 1) + 3 * (s[1] + 1) + 9 * (s[2] + 1);
-                    const double *sh = shift_[code];
-                    const size_t cell = g.flat(c[0], c[1], c[2]);
-                    for (uint32_t k = cell_start[cell]; k < cell_start[cell + 1]; ++k) {
-                        const uint32_t j = binned[k];
-                        if (j <= i || (p.frozen[i] && p.frozen[j])) continue;
-                        const double cut = ri + p.radius[j] + skin;
-                        double rsq = 0.0;
-                        for (int a = 0; a < 3; ++a) {
-                            const double del = xi[a] - (p.x[3 * j + a] + sh[a]);
-                            rsq += del * del;
-                        }
-                        if (rsq < cut * cut) new_entry.push_back(j | (code << 27));
-                    }
-                }
-        // sort the row by partner (rows are short: insertion sort)
-        for (size_t a = row + 1; a < new_entry.size(); ++a) {
-            const uint32_t e = new_entry[a];
+        uint32_t count = 0;
+        for_each_partner(p, g, bins, shift_, skin, i, [&](uint32_t) { ++count; });
+        start[i + 1] = start[i] + count;
+    }
+    std::vector<uint32_t> entry(start[n]);
+    for (size_t i = 0; i < n; ++i) {
+        uint32_t *row = &entry[start[i]];
+        size_t len = 0;
+        for_each_partner(p, g, bins, shift_, skin, i, [&](uint32_t e) { row[len++] = e; });
+        // rows are short: insertion sort by partner
+        for (size_t a = 1; a < len; ++a) {
+            const uint32_t e = row[a];
             size_t b = a;
-            while (b > row && partner(new_entry[b - 1]) > partner(e)) {
-                new_entry[b] = new_entry[b - 1];
-                --b;
-            }
-            new_entry[b] = e;
+            for (; b > 0 && partner(row[b - 1]) > partner(e); --b) row[b] = row[b - 1];
+            row[b] = e;
         }
-        new_start[i + 1] = new_entry.size();
     }
-    if (new_entry.capacity() > new_entry.size() + new_entry.size() / 4 + 64)
-        new_entry.shrink_to_fit();
 
-    std::vector<double> new_history;
+    std::vector<double> history;
     if (keep_history) {
-        new_history.reserve(3 * new_entry.size());
-        new_history.assign(3 * new_entry.size(), 0.0);
-        const size_t old_rows = history_.empty() ? 0 : std::min(rows(), n);
-        for (size_t i = 0; i < old_rows; ++i)
-            carry_row(&entry_[row_start_[i]], &history_[3 * row_start_[i]],
-                      row_start_[i + 1] - row_start_[i], &new_entry[new_start[i]],
-                      &new_history[3 * new_start[i]], new_start[i + 1] - new_start[i]);
+        history.assign(3 * entry.size(), 0.0);
+        // carried_ is sorted by (i, j), as are the new rows: one merge
+        size_t c = 0;
+        for (size_t i = 0; i < n && c < carried_.size(); ++i)
+            for (uint32_t e = start[i]; e < start[i + 1] && c < carried_.size(); ++e) {
+                while (c < carried_.size() &&
+                       (carried_[c].i < i || (carried_[c].i == i && carried_[c].j < partner(entry[e]))))
+                    ++c;
+                if (c < carried_.size() && carried_[c].i == i && carried_[c].j == partner(entry[e]))
+                    std::copy(carried_[c].shear, carried_[c].shear + 3, &history[3 * e]);
+            }
     }
-    row_start_.swap(new_start);
-    entry_.swap(new_entry);
-    history_.swap(new_history);
-    xhold_.reserve(p.x.size());
-    xhold_.assign(p.x.begin(), p.x.end());
+    std::vector<double> xhold(p.x.begin(), p.x.end());
+
+    row_start_.swap(start);
+    entry_.swap(entry);
+    history_.swap(history);
+    xhold_.swap(xhold);
+    std::vector<CarriedHistory>().swap(carried_);
 }
 
 bool NeighborList::needs_rebuild(const Particles &p, double skin) const {

@@ -48,10 +48,17 @@ public:
     bool built() const { return !row_start_.empty(); }
 
 private:
-    std::vector<size_t> row_start_;
+    // History of a touching pair, set aside while the list is rebuilt.
+    struct CarriedHistory {
+        uint32_t i, j;
+        double shear[3];
+    };
+
+    std::vector<uint32_t> row_start_;
     std::vector<uint32_t> entry_;
     std::vector<double> history_;  // 3 per entry, or empty
     std::vector<double> xhold_;    // positions at the last build
+    std::vector<CarriedHistory> carried_;
     double shift_[27][3] = {};
 };
 

@@ -1,0 +1,508 @@
+/* Contact history and step bookkeeping: history must survive neighbor-list rebuilds (so the
+ * skin cannot change results), stepping must not depend on how the steps are split into
+ * calls, frozen particles must stay put and act as infinitely massive walls, and the setup
+ * evaluation at the start of a run must not advance the history. */
+#include "support.h"
+
+/* ---- small helpers -------------------------------------------------------------------- */
+
+static double dot3(const double *a, const double *b) {
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+static double norm3(const double *a) { return sqrt(dot3(a, a)); }
+
+static void cross3(const double *a, const double *b, double *c) {
+    c[0] = a[1] * b[2] - a[2] * b[1];
+    c[1] = a[2] * b[0] - a[0] * b[2];
+    c[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+static double sphere_mass(double radius, double density) {
+    return density * 4.0 / 3.0 * M_PI * radius * radius * radius;
+}
+
+/* Deterministic uniform numbers in [0, 1), so every run builds the same bed. */
+static double uniform(uint64_t *state) {
+    *state = *state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return (double)(*state >> 11) / 9007199254740992.0;
+}
+
+/* Largest |a - b| over n values, relative to the largest |b|. */
+static double max_rel_diff(const double *a, const double *b, size_t n) {
+    double diff = 0.0, scale = 0.0;
+    for (size_t k = 0; k < n; ++k) {
+        diff = fmax(diff, fabs(a[k] - b[k]));
+        scale = fmax(scale, fabs(b[k]));
+    }
+    return scale > 0.0 ? diff / scale : diff;
+}
+
+/* ---- a settling bed ------------------------------------------------------------------ */
+
+/* Polydisperse spheres on a loose jittered lattice fall under gravity onto a frozen square
+ * layer. Bottom layers touch the base within a few hundred steps and stay in contact; the
+ * upper ones keep falling and moving sideways, which triggers neighbor-list rebuilds while
+ * those contacts last. */
+typedef struct {
+    gran_model model;
+    int layers;      /* free layers of BED_SIDE^2 spheres each */
+    double skin;
+    int periodic;    /* 1: periodic in x and y; 0: no periodic axis (and no walls) */
+    double gravity;  /* downward, along -z */
+} bed_config;
+
+enum { BED_SIDE = 8, BED_BASE = BED_SIDE * BED_SIDE };
+static const double bed_lo[3] = {0, 0, 0}, bed_hi[3] = {BED_SIDE, BED_SIDE, 16};
+static const double bed_dt = 5e-4; /* contact time is about 0.035: dt = tc / 70 */
+static const double bed_density = 1.0;
+
+static gran_system *make_bed(const bed_config *c) {
+    const int periodic[3] = {c->periodic, c->periodic, 0};
+    gran_system *sys =
+        make_system(bed_lo, bed_hi, periodic, bed_dt, c->model, 2000.0, 50.0, 0.5, 1);
+    const double g[3] = {0.0, 0.0, -c->gravity};
+    assert_ok(gran_set_gravity(sys, g), sys);
+    assert_ok(gran_set_skin(sys, c->skin), sys);
+
+    const size_t n = BED_BASE * (size_t)(c->layers + 1);
+    double *x = calloc(3 * n, sizeof *x), *v = calloc(3 * n, sizeof *v);
+    double *r = calloc(n, sizeof *r), *rho = calloc(n, sizeof *rho);
+    uint64_t seed = 12345;
+    for (size_t i = 0; i < n; ++i) {
+        const size_t layer = i / BED_BASE, cell = i % BED_BASE;
+        const double jitter = layer == 0 ? 0.0 : 0.1;
+        x[3 * i] = 0.5 + (double)(cell % BED_SIDE) + jitter * (uniform(&seed) - 0.5);
+        x[3 * i + 1] = 0.5 + (double)(cell / BED_SIDE) + jitter * (uniform(&seed) - 0.5);
+        x[3 * i + 2] = 0.5 + 1.0 * (double)layer;
+        r[i] = layer == 0 ? 0.5 : 0.4 + 0.05 * uniform(&seed); /* no initial overlaps */
+        rho[i] = bed_density;
+        if (layer > 0)
+            for (int k = 0; k < 3; ++k) v[3 * i + k] = 0.5 * (uniform(&seed) - 0.5);
+    }
+    assert_ok(gran_add_particles(sys, n, x, v, NULL, r, rho, NULL), sys);
+    for (size_t i = 0; i < BED_BASE; ++i) assert_ok(gran_set_frozen(sys, (int64_t)i, 1), sys);
+    free(x);
+    free(v);
+    free(r);
+    free(rho);
+    return sys;
+}
+
+/* Unwrapped positions: the coordinates the library compares against skin/2. */
+static void unwrapped_positions(const gran_system *sys, double *x, size_t n) {
+    int32_t *image = calloc(3 * n, sizeof *image);
+    assert_ok(gran_get_positions(sys, x, n), sys);
+    assert_ok(gran_get_images(sys, image, n), sys);
+    for (size_t k = 0; k < 3 * n; ++k) x[k] += image[k] * (bed_hi[k % 3] - bed_lo[k % 3]);
+    free(image);
+}
+
+static int overlapping(const double *x, const double *radius, size_t i, size_t j,
+                       int periodic) {
+    double rsq = 0.0;
+    for (int k = 0; k < 3; ++k) {
+        double d = x[3 * i + k] - x[3 * j + k];
+        if (periodic && k < 2) d -= BED_SIDE * floor(d / BED_SIDE + 0.5);
+        rsq += d * d;
+    }
+    return rsq < (radius[i] + radius[j]) * (radius[i] + radius[j]);
+}
+
+/* Pairs that overlap both at positions a and at positions b, leaving out the frozen base
+ * pairs, which are never evaluated. */
+static size_t persisting_contacts(const double *a, const double *b, const double *radius,
+                                  size_t n, int periodic) {
+    size_t count = 0;
+    for (size_t i = 0; i < n; ++i)
+        for (size_t j = i + 1 > BED_BASE ? i + 1 : BED_BASE; j < n; ++j)
+            count += overlapping(a, radius, i, j, periodic) &&
+                     overlapping(b, radius, i, j, periodic);
+    return count;
+}
+
+/* Step one at a time and find the rebuilds that the documented rule (some particle moved
+ * more than skin/2 since the last build) implies; at each, count the contacts that were
+ * there in the step before and are still there after it. */
+typedef struct {
+    int rebuilds;
+    size_t fewest_persisting; /* over the rebuilds after the first quarter of the run */
+    double max_travel;        /* largest distance any particle moved in the run */
+} rebuild_log;
+
+static rebuild_log run_logging_rebuilds(gran_system *sys, const bed_config *c, int steps) {
+    const size_t n = gran_count(sys);
+    double *held = calloc(3 * n, sizeof *held), *start = calloc(3 * n, sizeof *start);
+    double *x = calloc(3 * n, sizeof *x), *prev = calloc(3 * n, sizeof *prev);
+    double *radius = calloc(n, sizeof *radius);
+    assert_ok(gran_get_radii(sys, radius, n), sys);
+    unwrapped_positions(sys, x, n);
+    memcpy(start, x, 3 * n * sizeof *start);
+    memcpy(held, x, 3 * n * sizeof *held);
+    rebuild_log log = {0, (size_t)-1, 0.0};
+    for (int s = 0; s < steps; ++s) {
+        memcpy(prev, x, 3 * n * sizeof *prev);
+        assert_ok(gran_step(sys, 1), sys);
+        unwrapped_positions(sys, x, n);
+        int rebuilt = 0;
+        for (size_t i = 0; i < n && !rebuilt; ++i) {
+            const double d[3] = {x[3 * i] - held[3 * i], x[3 * i + 1] - held[3 * i + 1],
+                                 x[3 * i + 2] - held[3 * i + 2]};
+            rebuilt = norm3(d) > 0.5 * c->skin;
+        }
+        if (!rebuilt) continue;
+        /* the library checks after the drift, before the forces of the step */
+        memcpy(held, x, 3 * n * sizeof *held);
+        ++log.rebuilds;
+        if (s > steps / 4) {
+            const size_t kept = persisting_contacts(prev, x, radius, n, c->periodic);
+            if (kept < log.fewest_persisting) log.fewest_persisting = kept;
+        }
+    }
+    for (size_t i = 0; i < n; ++i) {
+        const double d[3] = {x[3 * i] - start[3 * i], x[3 * i + 1] - start[3 * i + 1],
+                             x[3 * i + 2] - start[3 * i + 2]};
+        log.max_travel = fmax(log.max_travel, norm3(d));
+    }
+    free(held);
+    free(start);
+    free(x);
+    free(prev);
+    free(radius);
+    return log;
+}
+
+/* Run the bed with skin 0.1 and with skin 0.5, check that rebuilds happened at different
+ * times while contacts lasted across them, and leave both systems for comparison. Quick
+ * runs (under Valgrind) are half as long and see fewer rebuilds and contacts. */
+static void run_two_skins(bed_config c, int steps, gran_system **small, gran_system **large) {
+    c.skin = 0.1;
+    *small = make_bed(&c);
+    const rebuild_log ls = run_logging_rebuilds(*small, &c, steps);
+    c.skin = 0.5;
+    *large = make_bed(&c);
+    const rebuild_log ll = run_logging_rebuilds(*large, &c, steps);
+    print_message("%s, g %.0f: skin 0.1: %d rebuilds, skin 0.5: %d; at each after the first "
+                  "quarter at least %zu (skin 0.1) and %zu (0.5) contacts lasted across it; "
+                  "max travel %.2f\n",
+                  c.periodic ? "periodic" : "non-periodic", c.gravity, ls.rebuilds,
+                  ll.rebuilds, ls.fewest_persisting, ll.fewest_persisting, ll.max_travel);
+    const int quick = test_quick();
+    const size_t persisting = quick ? 10 : 30;
+    assert_true(ll.max_travel > (quick ? 1.0 : 2.0) * c.skin);
+    assert_true(ll.rebuilds >= (quick ? 2 : 3) && ls.rebuilds > 2 * ll.rebuilds);
+    assert_true(ls.fewest_persisting != (size_t)-1 && ls.fewest_persisting >= persisting);
+    assert_true(ll.fewest_persisting != (size_t)-1 && ll.fewest_persisting >= persisting);
+}
+
+/* Different rebuild times, same end state: every rebuild carried every live contact's
+ * history over. Without periodic axes nothing else depends on when lists are rebuilt, so
+ * the two runs agree bit for bit. */
+static void test_history_survives_rebuilds_exactly(void **state) {
+    (void)state;
+    const bed_config c = {GRAN_HOOKE_HISTORY, 4, 0.0, 0, 10.0};
+    gran_system *a = NULL, *b = NULL;
+    run_two_skins(c, test_quick() ? 1500 : 3000, &a, &b);
+    snapshot sa = take_snapshot(a), sb = take_snapshot(b);
+    assert_snapshots_identical(&sa, &sb);
+    free_snapshot(&sa);
+    free_snapshot(&sb);
+    gran_destroy(a);
+    gran_destroy(b);
+}
+
+/* A fresh system with the same particles and state as sys, but no contact history. */
+static gran_system *clone_without_history(const gran_system *sys, const bed_config *c) {
+    bed_config empty = *c;
+    empty.layers = 0;
+    gran_system *copy = make_bed(&empty); /* the frozen base only, same settings */
+    const size_t n = gran_count(sys);
+    snapshot s = take_snapshot(sys);
+    double *rho = calloc(n, sizeof *rho);
+    for (size_t i = 0; i < n; ++i) rho[i] = bed_density;
+    assert_ok(gran_add_particles(copy, n - BED_BASE, s.x + 3 * BED_BASE, s.v + 3 * BED_BASE,
+                                 s.omega + 3 * BED_BASE, s.r + BED_BASE, rho + BED_BASE, NULL),
+              copy);
+    free(rho);
+    free_snapshot(&s);
+    return copy;
+}
+
+/* With periodic axes, positions are wrapped at rebuilds (as in LAMMPS), and a wrapped
+ * coordinate rounds differently from an unwrapped one, so the skin changes results at the
+ * round-off level: a gentle bed keeps that far below 1e-12. The control shows that the
+ * history matters here: dropping it once, halfway, changes the end state by far more. */
+static void test_history_survives_rebuilds_periodic(void **state) {
+    (void)state;
+    const int steps = test_quick() ? 1500 : 3000;
+    const bed_config c = {GRAN_HOOKE_HISTORY, 4, 0.1, 1, 2.0};
+    gran_system *a = NULL, *b = NULL;
+    run_two_skins(c, steps, &a, &b);
+    snapshot sa = take_snapshot(a), sb = take_snapshot(b);
+    const size_t n = sa.n;
+    const double dx = max_rel_diff(sa.x, sb.x, 3 * n), dv = max_rel_diff(sa.v, sb.v, 3 * n);
+    print_message("periodic, skin 0.1 vs 0.5 after %d steps: positions differ by %.3g, "
+                  "velocities by %.3g (relative)\n", steps, dx, dv);
+    assert_true(dx <= 1e-12);
+    assert_true(dv <= 1e-12);
+
+    /* control: the same run from the same start, with the history forgotten at half time;
+     * the reference re-does the setup evaluation too (setting the skin does), so that the
+     * two differ only by the history */
+    gran_system *ref = make_bed(&c);
+    assert_ok(gran_step(ref, steps / 2), ref);
+    gran_system *fresh = clone_without_history(ref, &c);
+    assert_ok(gran_set_skin(ref, c.skin), ref);
+    assert_ok(gran_step(ref, steps - steps / 2), ref);
+    assert_ok(gran_step(fresh, steps - steps / 2), fresh);
+    snapshot sr = take_snapshot(ref), sf = take_snapshot(fresh);
+    const double dforget = max_rel_diff(sf.v, sr.v, 3 * n);
+    print_message("history dropped once at half time: velocities differ by %.3g (relative)\n",
+                  dforget);
+    assert_true(dforget > 1e-3);
+    free_snapshot(&sa);
+    free_snapshot(&sb);
+    free_snapshot(&sr);
+    free_snapshot(&sf);
+    gran_destroy(a);
+    gran_destroy(b);
+    gran_destroy(ref);
+    gran_destroy(fresh);
+}
+
+/* ---- stepping in pieces ---------------------------------------------------------------- */
+
+static void test_split_steps_bitwise_equal(void **state) {
+    (void)state;
+    const gran_model models[4] = {GRAN_HOOKE, GRAN_HOOKE_HISTORY, GRAN_HERTZ_HISTORY,
+                                  GRAN_HERTZIAN};
+    const int steps = test_quick() ? 300 : 600;
+    for (int m = 0; m < 4; ++m) {
+        const bed_config c = {models[m], 2, 0.1, 1, 5.0};
+        gran_system *one = make_bed(&c), *many = make_bed(&c);
+        for (int s = 0; s < steps; ++s) assert_ok(gran_step(one, 1), one);
+        assert_ok(gran_step(many, steps), many);
+        assert_true(gran_contact_count(many) > 0);
+        snapshot a = take_snapshot(one), b = take_snapshot(many);
+        assert_snapshots_identical(&a, &b);
+        const double ta = gran_current_time(one), tb = gran_current_time(many);
+        assert_memory_equal(&ta, &tb, sizeof ta);
+        assert_int_equal(gran_contact_count(one), gran_contact_count(many));
+        free_snapshot(&a);
+        free_snapshot(&b);
+        gran_destroy(one);
+        gran_destroy(many);
+    }
+}
+
+/* ---- frozen particles -------------------------------------------------------------------- */
+
+static const double lo10[3] = {-5, -5, -5}, hi10[3] = {5, 5, 5};
+static const int no_periodic[3] = {0, 0, 0};
+
+/* Three spinning spheres hit a frozen one obliquely from three sides, under gravity: it
+ * must not move, and must report no force and no torque, though it feels all of them. */
+static void test_frozen_particle_never_moves(void **state) {
+    (void)state;
+    const double dt = 4e-5; /* contact times 2.5e-3 .. 4e-3 */
+    gran_system *sys =
+        make_system(lo10, hi10, no_periodic, dt, GRAN_HOOKE_HISTORY, 2.0e5, 50.0, 0.5, 1);
+    const double g[3] = {0.3, -1.0, -9.8};
+    assert_ok(gran_set_gravity(sys, g), sys);
+    const double r[4] = {0.5, 0.3, 0.35, 0.25}, rho[4] = {1.0, 2.0, 1.0, 3.0};
+    /* each free sphere starts 0.01 from the frozen one along dir, moving in at speed 2
+     * with a sideways part, and spinning */
+    const double dir[9] = {-0.95, 0.15, 0.0, 0.0, 0.94, -0.34, 0.23, 0.0, -0.97};
+    const double side[9] = {0.0, 0.5, 0.4, -0.3, 0.2, 0.4, 0.0, 0.6, 0.0};
+    const double w[12] = {0, 0, 0, 5.0, 0.0, -3.0, 0.0, 4.0, 2.0, -6.0, 1.0, 0.0};
+    double x[12] = {0.1, 0.2, 0.3}, v[12] = {0};
+    for (int i = 1; i < 4; ++i) {
+        const double *d = &dir[3 * (i - 1)];
+        const double len = norm3(d);
+        for (int k = 0; k < 3; ++k) {
+            x[3 * i + k] = x[k] + (r[0] + r[i] + 0.01) * d[k] / len;
+            v[3 * i + k] = -2.0 * d[k] / len + side[3 * (i - 1) + k];
+        }
+    }
+    assert_ok(gran_add_particles(sys, 4, x, NULL, NULL, r, rho, NULL), sys);
+    assert_ok(gran_set_frozen(sys, 0, 1), sys);
+    assert_ok(gran_set_velocities(sys, v, 4), sys);
+    assert_ok(gran_set_omegas(sys, w, 4), sys);
+    size_t contact_steps = 0;
+    const double zero[3] = {0, 0, 0};
+    for (int s = 0; s < 500; ++s) {
+        assert_ok(gran_step(sys, 1), sys);
+        contact_steps += gran_contact_count(sys);
+        snapshot now = take_snapshot(sys);
+        assert_memory_equal(now.x, x, 3 * sizeof(double));
+        assert_memory_equal(now.v, zero, sizeof zero);
+        assert_memory_equal(now.omega, zero, sizeof zero);
+        assert_memory_equal(now.f, zero, sizeof zero);
+        assert_memory_equal(now.t, zero, sizeof zero);
+        free_snapshot(&now);
+    }
+    int frozen = 0;
+    assert_ok(gran_get_frozen(sys, 0, &frozen), sys);
+    assert_int_equal(frozen, 1);
+    /* all three hit it and bounced off: their velocities changed by far more than the
+     * 0.2 that gravity gives in this time */
+    assert_true(contact_steps > 3 * 40);
+    double vnow[12];
+    assert_ok(gran_get_velocities(sys, vnow, 4), sys);
+    for (int i = 1; i < 4; ++i) {
+        const double dv[3] = {vnow[3 * i] - v[3 * i], vnow[3 * i + 1] - v[3 * i + 1],
+                              vnow[3 * i + 2] - v[3 * i + 2]};
+        assert_true(norm3(dv) > 2.0);
+    }
+    gran_destroy(sys);
+}
+
+/* A free sphere hits a frozen one head-on. The frozen one acts as a wall: meff is the free
+ * mass m, so e = exp(-gamma_n pi / (2 omega)) with omega = sqrt(kn/m - gamma_n^2/4),
+ * whatever the frozen density (the two-body meff would differ by orders of magnitude for
+ * the light one). */
+static double frozen_rebound(double frozen_density, double gamma_n, double kn, double dt) {
+    gran_system *sys =
+        make_system(lo10, hi10, no_periodic, dt, GRAN_HOOKE_HISTORY, kn, gamma_n, 0.5, 1);
+    const double x[6] = {0, 0, 0, 0.8 + 4e-3, 0, 0}, v[6] = {0, 0, 0, -1.0, 0, 0};
+    const double r[2] = {0.5, 0.3}, rho[2] = {frozen_density, 2.5};
+    assert_ok(gran_add_particles(sys, 2, x, v, NULL, r, rho, NULL), sys);
+    assert_ok(gran_set_frozen(sys, 0, 1), sys);
+    int touched = 0;
+    for (int s = 0; s < 10000 && !(touched && gran_contact_count(sys) == 0); ++s) {
+        assert_ok(gran_step(sys, 1), sys);
+        touched |= gran_contact_count(sys) > 0;
+    }
+    assert_true(touched && gran_contact_count(sys) == 0);
+    double vout[6];
+    assert_ok(gran_get_velocities(sys, vout, 2), sys);
+    gran_destroy(sys);
+    return vout[3]; /* head-on along x at speed 1: e = v_after / |v_before| */
+}
+
+static void test_frozen_effective_mass(void **state) {
+    (void)state;
+    const double kn = 2.0e5, m_free = sphere_mass(0.3, 2.5);
+    const double gammas[2] = {50.0, 200.0}, densities[3] = {0.01, 1.0, 100.0};
+    for (int g = 0; g < 2; ++g) {
+        const double omega = sqrt(kn / m_free - 0.25 * gammas[g] * gammas[g]);
+        const double e = exp(-gammas[g] * M_PI / (2.0 * omega));
+        for (int d = 0; d < 3; ++d) {
+            const double measured = frozen_rebound(densities[d], gammas[g], kn,
+                                                   M_PI / omega / 200.0);
+            /* what the two-body meff would give: far off for the light frozen sphere */
+            const double m_frozen = sphere_mass(0.5, densities[d]);
+            const double meff2 = m_free * m_frozen / (m_free + m_frozen);
+            const double e2 = exp(-gammas[g] * M_PI /
+                                  (2.0 * sqrt(kn / meff2 - 0.25 * gammas[g] * gammas[g])));
+            print_message("frozen density %6.2f gamma_n %5.1f: e %.6f (analytic %.6f; "
+                          "two-body meff would give %.6f)\n",
+                          densities[d], gammas[g], measured, e, e2);
+            assert_true(fabs(measured - e) <= 0.005 * e);
+            if (d == 0) assert_true(fabs(e2 - e) > 0.05);
+        }
+    }
+}
+
+/* ---- the setup evaluation ------------------------------------------------------------------ */
+
+/* Two overlapping spheres, sphere 0 sliding tangentially. Undamped (gamma_n = 0,
+ * dampflag 0) and with a friction cap out of reach, the tangential force is the spring
+ * alone, -kt * shear. The setup evaluation sees shear = 0, so it gives no tangential force
+ * and no torque; step 1 then adds one increment, shear = vtr dt, with vtr the slip of the
+ * half-step velocities at the drifted positions. Had the setup advanced the history too,
+ * the force would be twice that. */
+static gran_system *sliding_pair(double dt, double kn, double delta0, double u) {
+    gran_system *sys =
+        make_system(lo10, hi10, no_periodic, dt, GRAN_HOOKE_HISTORY, kn, 0.0, 10.0, 0);
+    const double x[6] = {0, 0, 0, 0.8 - delta0, 0, 0}, v[6] = {0, u, 0, 0, 0, 0};
+    const double r[2] = {0.5, 0.3}, rho[2] = {1.0, 2.5};
+    assert_ok(gran_add_particles(sys, 2, x, v, NULL, r, rho, NULL), sys);
+    return sys;
+}
+
+/* Tangential part of sphere 0's force, with respect to the current line of centers. */
+static void tangential_force(const gran_system *sys, double ft[3]) {
+    double x[6], f[6];
+    assert_ok(gran_get_positions(sys, x, 2), sys);
+    assert_ok(gran_get_forces(sys, f, 2), sys);
+    const double del[3] = {x[0] - x[3], x[1] - x[4], x[2] - x[5]};
+    const double fn = dot3(f, del) / dot3(del, del);
+    for (int k = 0; k < 3; ++k) ft[k] = f[k] - fn * del[k];
+}
+
+static void test_setup_does_not_advance_history(void **state) {
+    (void)state;
+    const double dt = 1e-5, kn = 2.0e5, delta0 = 0.01, u = 0.7, kt = kn * 2.0 / 7.0;
+    const double r[2] = {0.5, 0.3};
+    gran_system *sys = sliding_pair(dt, kn, delta0, u);
+    double m[2];
+    assert_ok(gran_get_masses(sys, m, 2), sys);
+    assert_ok(gran_step(sys, 1), sys);
+
+    /* velocity Verlet by hand: the setup force is kn delta0 along -x on sphere 0 */
+    const double f0 = -kn * delta0;
+    const double vh[6] = {0.5 * dt * f0 / m[0], u, 0, -0.5 * dt * f0 / m[1], 0, 0};
+    const double del[3] = {-(0.8 - delta0) + dt * (vh[0] - vh[3]), dt * (vh[1] - vh[4]), 0};
+    const double vr[3] = {vh[0] - vh[3], vh[1] - vh[4], 0};
+    const double vn = dot3(vr, del) / dot3(del, del);
+    double expected[3], ft[3];
+    for (int k = 0; k < 3; ++k) expected[k] = -kt * dt * (vr[k] - vn * del[k]);
+    tangential_force(sys, ft);
+    const double err[3] = {ft[0] - expected[0], ft[1] - expected[1], ft[2] - expected[2]};
+    print_message("tangential force after step 1: %.12g (one increment: %.12g)\n", ft[1],
+                  expected[1]);
+    assert_true(norm3(err) <= 1e-9 * norm3(expected));
+    /* the torque is that of the tangential force at the contact point, -R0 n */
+    double t[6];
+    assert_ok(gran_get_torques(sys, t, 2), sys);
+    double n[3], t_expected[3];
+    for (int k = 0; k < 3; ++k) n[k] = del[k] / norm3(del);
+    cross3(ft, n, t_expected); /* (-R0 n) x Ft = R0 Ft x n */
+    for (int k = 0; k < 3; ++k) t_expected[k] *= r[0];
+    const double terr[3] = {t[0] - t_expected[0], t[1] - t_expected[1], t[2] - t_expected[2]};
+    assert_true(norm3(terr) <= 1e-9 * norm3(t_expected));
+
+    /* and each later step adds one increment: the spring has doubled after step 2 */
+    assert_ok(gran_step(sys, 1), sys);
+    double ft2[3];
+    tangential_force(sys, ft2);
+    assert_true(fabs(norm3(ft2) / norm3(ft) - 2.0) <= 0.01);
+    gran_destroy(sys);
+}
+
+/* A change of state between steps causes a new setup evaluation; it must keep the history
+ * and not advance it. Undamped, the setup then reproduces the last step's forces exactly,
+ * so the run is bitwise the same as one without the interruption. */
+static void test_resetup_keeps_history(void **state) {
+    (void)state;
+    const double dt = 1e-5;
+    gran_system *plain = sliding_pair(dt, 2.0e5, 0.01, 0.7);
+    gran_system *touched = sliding_pair(dt, 2.0e5, 0.01, 0.7);
+    assert_ok(gran_step(plain, 20), plain);
+    assert_ok(gran_step(touched, 20), touched);
+    double v[6];
+    assert_ok(gran_get_velocities(touched, v, 2), touched);
+    assert_ok(gran_set_velocities(touched, v, 2), touched); /* same values: setup only */
+    assert_ok(gran_step(plain, 20), plain);
+    assert_ok(gran_step(touched, 20), touched);
+    snapshot a = take_snapshot(plain), b = take_snapshot(touched);
+    assert_snapshots_identical(&a, &b);
+    free_snapshot(&a);
+    free_snapshot(&b);
+    gran_destroy(plain);
+    gran_destroy(touched);
+}
+
+int main(void) {
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_history_survives_rebuilds_exactly),
+        cmocka_unit_test(test_history_survives_rebuilds_periodic),
+        cmocka_unit_test(test_split_steps_bitwise_equal),
+        cmocka_unit_test(test_frozen_particle_never_moves),
+        cmocka_unit_test(test_frozen_effective_mass),
+        cmocka_unit_test(test_setup_does_not_advance_history),
+        cmocka_unit_test(test_resetup_keeps_history),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
