@@ -5,7 +5,9 @@
  *
  * The dense flowing state is built once by letting a lattice collapse and flow, and
  * cached in build/bench/; later runs start from the cache. Prints ns per
- * particle-step over 1000 steps and the peak memory per particle. */
+ * particle-step over 1000 steps and the peak memory per particle, and the time LAMMPS
+ * takes for the same steps of the same state when `lmp` is installed (set
+ * GRAN_BENCH_NO_LAMMPS=1 to skip it, e.g. under a profiler). */
 #define _POSIX_C_SOURCE 199309L
 #include <math.h>
 #include <stdint.h>
@@ -20,7 +22,7 @@
 #define M_PI 3.14159265358979323846
 #endif
 
-enum { NX = 40, NY = 20, LAYERS = 39, SETTLE_STEPS = 16000, FLOW_STEPS = 5000, TIMED_STEPS = 1000 };
+enum { NX = 40, NY = 20, LAYERS = 39, SETTLE_STEPS = 16000, FLOW_STEPS = 10000, TIMED_STEPS = 1000 };
 static const char *CACHE = "build/bench/chute-32000.state";
 static const double LO[3] = {0, 0, -2}, HI[3] = {NX, NY, 60};
 
@@ -191,8 +193,8 @@ static void report(const gran_system *sys) {
 }
 
 /* Settle the layers into a dense bed under vertical gravity, with heavy damping and a
- * coarse step (only the packing matters here), then tilt to 26 degrees with the
- * benchmark's own parameters until it flows. */
+ * coarse step (only the packing matters here), then tilt to 26 degrees, set it
+ * flowing, and run with the benchmark's own parameters. */
 static void build_cache(void) {
     state lattice = initial_lattice();
     gran_system *sys = make_chute(&lattice, 0.0, 2.5e-4, 500.0);
@@ -204,6 +206,15 @@ static void build_cache(void) {
     }
     state settled = capture(sys);
     gran_destroy(sys);
+    /* start the flow from a Bagnold-like profile, u ~ 1 - (depth/H)^(3/2), rather than
+       waiting for it to accelerate from rest */
+    double top = 0.0;
+    for (size_t i = 0; i < settled.n; ++i) top = fmax(top, settled.x[3 * i + 2]);
+    for (size_t i = 0; i < settled.n; ++i)
+        if (!settled.frozen[i]) {
+            const double depth = 1.0 - fmax(settled.x[3 * i + 2], 0.0) / top;
+            settled.v[3 * i] = 10.0 * (1.0 - depth * sqrt(depth));
+        }
     sys = make_chute(&settled, 26.0, 1e-4, 50.0);
     release(&settled);
     for (int k = 0; k < 5; ++k) {
@@ -216,6 +227,58 @@ static void build_cache(void) {
     release(&flowing);
 }
 
+/* The same state run by LAMMPS (bench/in.chute's settings), when `lmp` is installed:
+ * the reference to compare with, timed in the same run on the same machine.
+ * Returns ns per particle-step, or 0 when LAMMPS is not available. */
+static double lammps_reference(const state *s) {
+    const char *dir = "build/bench";
+    char path[256], line[512];
+    if (getenv("GRAN_BENCH_NO_LAMMPS") || system("command -v lmp >/dev/null 2>&1") != 0)
+        return 0.0;
+    snprintf(path, sizeof path, "%s/chute.data", dir);
+    FILE *f = fopen(path, "w");
+    if (!f) return 0.0;
+    fprintf(f, "libgran chute benchmark state\n\n%zu atoms\n2 atom types\n\n", s->n);
+    fprintf(f, "%g %g xlo xhi\n%g %g ylo yhi\n%g %g zlo zhi\n\nAtoms # sphere\n\n", LO[0],
+            HI[0], LO[1], HI[1], LO[2], HI[2]);
+    for (size_t i = 0; i < s->n; ++i) {
+        double x[3];
+        for (int d = 0; d < 3; ++d) {
+            const double length = HI[d] - LO[d];
+            x[d] = d < 2 ? s->x[3 * i + d] - length * floor((s->x[3 * i + d] - LO[d]) / length)
+                         : s->x[3 * i + d];
+        }
+        fprintf(f, "%zu %d 1 1 %.17g %.17g %.17g\n", i + 1, s->frozen[i] ? 2 : 1, x[0], x[1], x[2]);
+    }
+    fprintf(f, "\nVelocities\n\n");
+    for (size_t i = 0; i < s->n; ++i)
+        fprintf(f, "%zu %.17g %.17g %.17g %.17g %.17g %.17g\n", i + 1, s->v[3 * i], s->v[3 * i + 1],
+                s->v[3 * i + 2], s->omega[3 * i], s->omega[3 * i + 1], s->omega[3 * i + 2]);
+    fclose(f);
+    snprintf(path, sizeof path, "%s/in.chute", dir);
+    f = fopen(path, "w");
+    if (!f) return 0.0;
+    fprintf(f, "units lj\natom_style sphere\nboundary p p fm\nnewton off\ncomm_modify vel yes\n"
+               "read_data chute.data\n"
+               "pair_style gran/hooke/history 200000.0 NULL 50.0 NULL 0.5 0\npair_coeff * *\n"
+               "neighbor 0.1 bin\nneigh_modify every 1 delay 0\ntimestep 0.0001\n"
+               "group bottom type 2\nneigh_modify exclude group bottom bottom\n"
+               "fix 1 all nve/sphere\nfix 2 bottom freeze\nfix 3 all gravity 1.0 chute 26.0\n"
+               "thermo 1000\nrun 100\nrun %d\n", TIMED_STEPS);
+    fclose(f);
+    snprintf(line, sizeof line, "cd %s && lmp -in in.chute -log lammps.log -screen none", dir);
+    if (system(line) != 0) return 0.0;
+    snprintf(path, sizeof path, "%s/lammps.log", dir);
+    f = fopen(path, "r");
+    if (!f) return 0.0;
+    double seconds = 0.0;
+    int steps = 0;
+    while (fgets(line, sizeof line, f))
+        sscanf(line, "Loop time of %lf on 1 procs for %d steps", &seconds, &steps);
+    fclose(f);
+    return steps == TIMED_STEPS ? 1e9 * seconds / ((double)s->n * steps) : 0.0;
+}
+
 int main(void) {
     state s;
     if (!load(&s)) {
@@ -225,6 +288,7 @@ int main(void) {
             return 1;
         }
     }
+    const double reference = lammps_reference(&s);
     const double baseline = proc_status_bytes("VmRSS:");
     gran_system *sys = make_chute(&s, 26.0, 1e-4, 50.0);
     const size_t n = s.n;
@@ -250,6 +314,10 @@ int main(void) {
            (double)gran_neighbor_count(sys) / n);
     printf("  ns per particle-step       %.1f  (fastest 100-step block %.1f)\n",
            1e9 * elapsed / ((double)n * TIMED_STEPS), 1e9 * best / ((double)n * 100));
+    if (reference > 0.0)
+        printf("  LAMMPS on the same state   %.1f ns per particle-step (Debian lmp, serial); "
+               "time ratio LAMMPS/libgran %.2f\n",
+               reference, reference / (1e9 * elapsed / ((double)n * TIMED_STEPS)));
     printf("  peak bytes per particle    %.0f  (peak RSS %.1f MiB less %.1f MiB before the system)\n",
            (peak - baseline) / n, peak / 1048576.0, baseline / 1048576.0);
     gran_destroy(sys);

@@ -253,13 +253,14 @@ void System::compute_forces(bool shear_update) {
     case GRAN_HERTZ_HISTORY: contacts_ = pair_forces<GRAN_HERTZ_HISTORY>(p_, neighbors_, kp); break;
     case GRAN_HERTZIAN: contacts_ = pair_forces<GRAN_HERTZIAN>(p_, neighbors_, kp); break;
     }
-    // gravity after contacts, then frozen particles report nothing (fix gravity, fix freeze)
+    // gravity after contacts (fix gravity); frozen particles report nothing (fix freeze)
     const size_t n = p_.size();
     for (size_t i = 0; i < n; ++i)
-        for (int k = 0; k < 3; ++k) p_.force[3 * i + k] += p_.mass[i] * gravity_[k];
-    for (size_t i = 0; i < n; ++i)
-        if (p_.frozen[i])
-            for (int k = 0; k < 3; ++k) p_.force[3 * i + k] = p_.torque[3 * i + k] = 0.0;
+        for (int k = 0; k < 3; ++k) {
+            const double total = p_.force[3 * i + k] + p_.mass[i] * gravity_[k];
+            p_.force[3 * i + k] = p_.frozen[i] ? 0.0 : total;
+            p_.torque[3 * i + k] = p_.frozen[i] ? 0.0 : p_.torque[3 * i + k];
+        }
 }
 
 void System::check_stable() const {
