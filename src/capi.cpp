@@ -111,7 +111,7 @@ void need_exact_count(const gran_system *sys, size_t n) {
 
 bool valid_model(int model) { return model >= GRAN_HOOKE && model <= GRAN_HERTZIAN; }
 
-// Copy a per-particle array out; storage is already in ascending id order.
+// Copy a per-particle array out, in ascending id order.
 template <class T>
 gran_status copy_out(const gran_system *sys, T *out, size_t n,
                      std::vector<T> gran::Particles::*field, const char *name) {
@@ -119,8 +119,9 @@ gran_status copy_out(const gran_system *sys, T *out, size_t n,
     return guarded(sys, [&] {
         need(out, name);
         need_capacity(sys, n, name);
-        const std::vector<T> &src = sys->sys.particles().*field;
-        std::copy(src.begin(), src.end(), out);
+        const gran::Particles &p = sys->sys.particles();
+        const std::vector<T> &src = p.*field;
+        p.gather(src, src.size() / std::max<size_t>(p.size(), 1), out);
     });
 }
 
@@ -379,7 +380,8 @@ gran_status gran_get_positions(const gran_system *sys, double *x, size_t n) {
         need(x, "x");
         need_capacity(sys, n, "x");
         int32_t image[3];
-        for (size_t i = 0; i < sys->sys.particles().size(); ++i) sys->sys.wrapped(i, &x[3 * i], image);
+        const gran::Particles &p = sys->sys.particles();
+        for (size_t id = 0; id < p.size(); ++id) sys->sys.wrapped(p.slot[id], &x[3 * id], image);
     });
 }
 
@@ -389,7 +391,8 @@ gran_status gran_get_images(const gran_system *sys, int32_t *image, size_t n) {
         need(image, "image");
         need_capacity(sys, n, "image");
         double x[3];
-        for (size_t i = 0; i < sys->sys.particles().size(); ++i) sys->sys.wrapped(i, x, &image[3 * i]);
+        const gran::Particles &p = sys->sys.particles();
+        for (size_t id = 0; id < p.size(); ++id) sys->sys.wrapped(p.slot[id], x, &image[3 * id]);
     });
 }
 

@@ -147,24 +147,43 @@ void for_each_partner(const Particles &p, const Grid &g, const Bins &bins,
 
 } // namespace
 
-void NeighborList::build(const Particles &p, const Box &box, double skin, bool keep_history) {
-    check_box(p, box, skin);
-    const size_t n = p.size();
+std::vector<uint32_t> NeighborList::cell_order(const Particles &p, const Box &box) {
+    // cells one diameter wide, whatever the skin, so that the order is the same
+    // for any skin
+    const Grid g = make_grid(p, box, 0.0);
+    return Bins(p, g).particles;
+}
 
-    // Set aside the history of touching pairs and release the old list before the
-    // new one is allocated: peak memory is then one list, not two. Should anything
-    // below fail, the history waits in carried_ for the next build.
+void NeighborList::release(const Particles &p) {
+    // Touching pairs have nonzero history; key it by the pair's ids, lower id first,
+    // with the sign that goes with that orientation.
+    std::vector<CarriedHistory> found;
     for (size_t i = 0; i < rows() && !history_.empty(); ++i)
         for (size_t e = row_start_[i]; e < row_start_[i + 1]; ++e) {
             const double *s = &history_[3 * e];
-            if (s[0] != 0.0 || s[1] != 0.0 || s[2] != 0.0)
-                carried_.push_back({static_cast<uint32_t>(i), partner(entry_[e]), {s[0], s[1], s[2]}});
+            if (s[0] == 0.0 && s[1] == 0.0 && s[2] == 0.0) continue;
+            const int64_t a = p.id[i], b = p.id[partner(entry_[e])];
+            const double sign = a < b ? 1.0 : -1.0;
+            found.push_back({std::min(a, b), std::max(a, b), {sign * s[0], sign * s[1], sign * s[2]}});
         }
+    if (!found.empty()) {
+        // after a failed build, carried_ still holds what it had set aside then
+        found.insert(found.end(), carried_.begin(), carried_.end());
+        std::sort(found.begin(), found.end(), [](const CarriedHistory &l, const CarriedHistory &r) {
+            return l.lo != r.lo ? l.lo < r.lo : l.hi < r.hi;
+        });
+        carried_.swap(found);
+    }
     std::vector<uint32_t>().swap(entry_);
     std::vector<double>().swap(history_);
     std::vector<uint32_t>().swap(row_start_);
     std::vector<double>().swap(xhold_);
+}
 
+void NeighborList::build(const Particles &p, const Box &box, double skin, bool keep_history) {
+    check_box(p, box, skin);
+    release(p);
+    const size_t n = p.size();
     for (int code = 0; code < 27; ++code) {
         const int s[3] = {code % 3 - 1, (code / 3) % 3 - 1, code / 9 - 1};
         for (int a = 0; a < 3; ++a) shift_[code][a] = s[a] * box.length(a);
@@ -184,7 +203,8 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
         uint32_t *row = &entry[start[i]];
         size_t len = 0;
         for_each_partner(p, g, bins, shift_, skin, i, [&](uint32_t e) { row[len++] = e; });
-        // rows are short: insertion sort by partner
+        // Rows sorted by partner: the order in which forces are summed then does not
+        // depend on the grid, and so not on the skin. Rows are short: insertion sort.
         for (size_t a = 1; a < len; ++a) {
             const uint32_t e = row[a];
             size_t b = a;
@@ -196,15 +216,18 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     std::vector<double> history;
     if (keep_history) {
         history.assign(3 * entry.size(), 0.0);
-        // carried_ is sorted by (i, j), as are the new rows: one merge
-        size_t c = 0;
-        for (size_t i = 0; i < n && c < carried_.size(); ++i)
-            for (uint32_t e = start[i]; e < start[i + 1] && c < carried_.size(); ++e) {
-                while (c < carried_.size() &&
-                       (carried_[c].i < i || (carried_[c].i == i && carried_[c].j < partner(entry[e]))))
-                    ++c;
-                if (c < carried_.size() && carried_[c].i == i && carried_[c].j == partner(entry[e]))
-                    std::copy(carried_[c].shear, carried_[c].shear + 3, &history[3 * e]);
+        for (size_t i = 0; i < n && !carried_.empty(); ++i)
+            for (uint32_t e = start[i]; e < start[i + 1]; ++e) {
+                const int64_t a = p.id[i], b = p.id[partner(entry[e])];
+                const CarriedHistory key{std::min(a, b), std::max(a, b), {}};
+                const auto it = std::lower_bound(
+                    carried_.begin(), carried_.end(), key,
+                    [](const CarriedHistory &l, const CarriedHistory &r) {
+                        return l.lo != r.lo ? l.lo < r.lo : l.hi < r.hi;
+                    });
+                if (it == carried_.end() || it->lo != key.lo || it->hi != key.hi) continue;
+                const double sign = a < b ? 1.0 : -1.0;
+                for (int k = 0; k < 3; ++k) history[3 * e + k] = sign * it->shear[k];
             }
     }
     std::vector<double> xhold(p.x.begin(), p.x.end());

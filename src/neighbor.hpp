@@ -4,8 +4,8 @@
 // The list is a half list: row i holds the partners j > i whose image lies within
 // Ri + Rj + skin. Each entry packs j with the periodic image shift of j relative
 // to i, so owned particles and their periodic images stay separate concerns.
-// Rows are sorted by j, which lets a rebuild carry history over by merging old and
-// new rows instead of looking pairs up.
+// Across a rebuild, history is set aside keyed by the pair's particle ids, which
+// never change, so that particles may be reordered in between.
 #pragma once
 
 #include <cstddef>
@@ -24,10 +24,18 @@ public:
     static constexpr uint32_t kNoShift = 13;                   // (0, 0, 0)
     static constexpr size_t kMaxParticles = size_t(kIndexMask) + 1;
 
+    // Set the history of touching pairs aside, keyed by particle ids, and free the
+    // list. Call before reordering particles; build() calls it too.
+    void release(const Particles &p);
+
     // Rebuild from the current (already wrapped) positions. Frozen-frozen pairs are
     // left out. When keep_history, the history of pairs present before and after is
     // kept and new pairs start at zero; otherwise no history is stored.
     void build(const Particles &p, const Box &box, double skin, bool keep_history);
+
+    // Particle indices in the order of the cells (one diameter wide) they fall in:
+    // a storage order with good locality for the search and the force loop.
+    static std::vector<uint32_t> cell_order(const Particles &p, const Box &box);
 
     // Whether any particle moved more than skin/2 since the last build.
     bool needs_rebuild(const Particles &p, double skin) const;
@@ -48,9 +56,10 @@ public:
     bool built() const { return !row_start_.empty(); }
 
 private:
-    // History of a touching pair, set aside while the list is rebuilt.
+    // History of a touching pair set aside across a rebuild: lo < hi are the
+    // pair's ids, and shear belongs to the orientation del = x_lo - x_hi.
     struct CarriedHistory {
-        uint32_t i, j;
+        int64_t lo, hi;
         double shear[3];
     };
 

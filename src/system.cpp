@@ -157,7 +157,7 @@ void System::add_particles(size_t n, const double *x, const double *v, const dou
         p_.resize(old_n); // shrinking never allocates: back to the old state
         throw;
     }
-    const int64_t first_id = old_n ? p_.id[old_n - 1] + 1 : 0;
+    const int64_t first_id = static_cast<int64_t>(old_n); // ids are dense
     for (size_t k = 0; k < n; ++k) {
         const size_t i = old_n + k;
         for (int a = 0; a < 3; ++a) {
@@ -171,18 +171,17 @@ void System::add_particles(size_t n, const double *x, const double *v, const dou
         // the operation order of LAMMPS's read_data, for bitwise-equal masses
         p_.mass[i] = density[k] * (4.0 * M_PI / 3.0 * r * r * r);
         p_.id[i] = first_id + static_cast<int64_t>(k);
+        p_.slot[static_cast<size_t>(p_.id[i])] = static_cast<uint32_t>(i);
         if (ids) ids[k] = p_.id[i];
     }
     needs_setup_ = true;
 }
 
 size_t System::index_of(int64_t id) const {
-    // storage is in ascending id order
-    const auto it = std::lower_bound(p_.id.begin(), p_.id.end(), id);
-    if (it == p_.id.end() || *it != id)
-        fail(GRAN_ERR_RANGE, "no particle has id " + std::to_string(id) + " (there are " +
-                                 std::to_string(p_.size()) + " particles)");
-    return static_cast<size_t>(it - p_.id.begin());
+    if (id < 0 || static_cast<uint64_t>(id) >= p_.slot.size())
+        fail(GRAN_ERR_RANGE, "no particle has id " + std::to_string(id) + " (ids are 0 to " +
+                                 std::to_string(static_cast<int64_t>(p_.slot.size()) - 1) + ")");
+    return p_.slot[static_cast<size_t>(id)];
 }
 
 void System::set_frozen(size_t i, bool frozen) {
@@ -198,30 +197,30 @@ void System::set_positions(const double *x) {
     std::vector<double> xs(x, x + 3 * n);
     std::vector<int32_t> images(3 * n, 0);
     wrap_input(xs.data(), images.data(), n);
-    std::copy(xs.begin(), xs.end(), p_.x.begin());
-    std::copy(images.begin(), images.end(), p_.image.begin());
+    p_.scatter(p_.x, 3, xs.data());
+    p_.scatter(p_.image, 3, images.data());
     needs_setup_ = true;
 }
 
 void System::require_still(const double *values, const char *what) const {
-    for (size_t i = 0; i < p_.size(); ++i)
+    for (size_t id = 0; id < p_.size(); ++id)
         for (int k = 0; k < 3; ++k)
-            if (p_.frozen[i] && values[3 * i + k] != 0.0)
-                fail(GRAN_ERR_INVALID, std::string(what) + "[" + std::to_string(3 * i + k) +
-                                           "] = " + num(values[3 * i + k]) + " but particle " +
-                                           std::to_string(p_.id[i]) +
+            if (p_.frozen[p_.slot[id]] && values[3 * id + k] != 0.0)
+                fail(GRAN_ERR_INVALID, std::string(what) + "[" + std::to_string(3 * id + k) +
+                                           "] = " + num(values[3 * id + k]) + " but particle " +
+                                           std::to_string(id) +
                                            " is frozen; give frozen particles 0");
 }
 
 void System::set_velocities(const double *v) {
     require_still(v, "v");
-    std::copy(v, v + 3 * p_.size(), p_.v.begin());
+    p_.scatter(p_.v, 3, v);
     needs_setup_ = true;
 }
 
 void System::set_omegas(const double *omega) {
     require_still(omega, "omega");
-    std::copy(omega, omega + 3 * p_.size(), p_.omega.begin());
+    p_.scatter(p_.omega, 3, omega);
     needs_setup_ = true;
 }
 
@@ -234,11 +233,18 @@ void System::require_ready() const {
         fail(GRAN_ERR_STATE, "cannot step before the system is configured; call" + missing);
 }
 
-void System::rebuild_neighbors() {
+void System::rebuild_neighbors(bool reorder) {
     NeighborList::check_box(p_, box_, skin_);
     const size_t n = p_.size();
     for (size_t i = 0; i < n; ++i)
         for (int a = 0; a < 3; ++a) box_.wrap(a, p_.x[3 * i + a], p_.image[3 * i + a]);
+    if (reorder) {
+        // particles in cell order, for locality in the search and the force loop;
+        // history is keyed by ids meanwhile, so it survives the reordering
+        const std::vector<uint32_t> order = NeighborList::cell_order(p_, box_);
+        neighbors_.release(p_);
+        p_.permute(order);
+    }
     neighbors_.build(p_, box_, skin_, law_.has_history());
 }
 
@@ -283,7 +289,7 @@ void System::step(int64_t nsteps) {
         // the failed call changes nothing that can be observed.
         std::vector<double> force(p_.force), torque(p_.torque);
         const size_t contacts = contacts_;
-        rebuild_neighbors();
+        rebuild_neighbors(true);
         compute_forces(false);
         try {
             check_stable();
@@ -299,9 +305,12 @@ void System::step(int64_t nsteps) {
     for (int64_t s = 0; s < nsteps; ++s) {
         check_stable();
         verlet.initial(p_);
-        if (neighbors_.needs_rebuild(p_, skin_)) {
+        // Reordering on a fixed schedule, not at rebuilds, keeps results independent
+        // of the skin.
+        const bool reorder = (step_ + 1) % kReorderEvery == 0;
+        if (reorder || neighbors_.needs_rebuild(p_, skin_)) {
             try {
-                rebuild_neighbors();
+                rebuild_neighbors(reorder);
             } catch (const std::bad_alloc &) {
                 // mid-step: the next call starts again from a setup evaluation
                 needs_setup_ = true;

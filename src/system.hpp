@@ -51,9 +51,13 @@ private:
     void require_still(const double *values, const char *what) const;
     // Wrap periodic coordinates of xs (3n values) into the box, setting images.
     void wrap_input(double *xs, int32_t *images, size_t n) const;
-    void rebuild_neighbors();
+    // Wrap, optionally reorder storage, rebuild the list.
+    void rebuild_neighbors(bool reorder);
     void compute_forces(bool shear_update);
     void check_stable() const;
+
+    // Storage is put back in cell order this often (LAMMPS sorts atoms as often).
+    static constexpr int64_t kReorderEvery = 1000;
 
     Particles p_;
     Box box_;
