@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstddef>
+#include <vector>
 
 #include "particles.hpp"
 
@@ -12,7 +13,19 @@ namespace gran {
 
 class VelocityVerlet {
 public:
-    explicit VelocityVerlet(double dt) : dtv_(dt), dtf_(0.5 * dt), dtfrotate_(dtf_ / 0.4) {}
+    // Per-particle kick factors (dt/2)/m and (dt/2)/(0.4 m r^2), formed as nve/sphere
+    // forms them,
+    // computed once for a timestep and a storage order instead of every step.
+    void prepare(const Particles &p, double dt) {
+        dtv_ = dt;
+        const double dtf = 0.5 * dt, dtfrotate = dtf / 0.4;
+        dtfm_.resize(p.size());
+        dtirotate_.resize(p.size());
+        for (size_t i = 0; i < p.size(); ++i) {
+            dtfm_[i] = dtf / p.mass[i];
+            dtirotate_[i] = dtfrotate / (p.radius[i] * p.radius[i] * p.mass[i]);
+        }
+    }
 
     // First half kick, then drift.
     void initial(Particles &p) const { advance(p, true); }
@@ -26,13 +39,11 @@ public:
         const double limit = max_drift * max_drift;
         for (size_t i = 0; i < p.size(); ++i) {
             if (p.frozen[i]) continue;
-            const double dtfm = dtf_ / p.mass[i];
-            const double dtirotate = dtfrotate_ / (p.radius[i] * p.radius[i] * p.mass[i]);
             double drift = 0.0;
             bool finite = true;
             for (int k = 0; k < 3; ++k) {
-                const double v = p.v[3 * i + k] + dtfm * p.force[3 * i + k];
-                const double w = p.omega[3 * i + k] + dtirotate * p.torque[3 * i + k];
+                const double v = p.v[3 * i + k] + dtfm_[i] * p.force[3 * i + k];
+                const double w = p.omega[3 * i + k] + dtirotate_[i] * p.torque[3 * i + k];
                 drift += (dtv_ * v) * (dtv_ * v);
                 finite = finite && std::isfinite(v) && std::isfinite(w);
             }
@@ -45,18 +56,17 @@ private:
     void advance(Particles &p, bool drift) const {
         for (size_t i = 0; i < p.size(); ++i) {
             if (p.frozen[i]) continue;
-            const double dtfm = dtf_ / p.mass[i];
             double *v = &p.v[3 * i];
             const double *f = &p.force[3 * i];
-            for (int k = 0; k < 3; ++k) v[k] += dtfm * f[k];
+            for (int k = 0; k < 3; ++k) v[k] += dtfm_[i] * f[k];
             if (drift)
                 for (int k = 0; k < 3; ++k) p.x[3 * i + k] += dtv_ * v[k];
-            const double dtirotate = dtfrotate_ / (p.radius[i] * p.radius[i] * p.mass[i]);
-            for (int k = 0; k < 3; ++k) p.omega[3 * i + k] += dtirotate * p.torque[3 * i + k];
+            for (int k = 0; k < 3; ++k) p.omega[3 * i + k] += dtirotate_[i] * p.torque[3 * i + k];
         }
     }
 
-    double dtv_, dtf_, dtfrotate_;
+    double dtv_ = 0.0;
+    std::vector<double> dtfm_, dtirotate_;
 };
 
 } // namespace gran

@@ -107,40 +107,52 @@ struct Bins {
     }
 };
 
-// Call visit(entry) for each partner j > i of particle i closer than Ri + Rj + skin,
-// with the image shift code packed into the entry. Frozen pairs are skipped.
+// Call visit(i, entry) once for each pair closer than Ri + Rj + skin, i being the
+// lower index and entry packing the partner j with the shift of j's image. Cells
+// are paired with a half stencil, so each pair of cells is searched once.
+// Frozen pairs are skipped.
 template <class Visit>
-void for_each_partner(const Particles &p, const Grid &g, const Bins &bins,
-                      const double (*shift)[3], double skin, size_t i, Visit &&visit) {
-    const double *xi = &p.x[3 * i];
-    const long ci[3] = {g.cell_of(0, xi[0]), g.cell_of(1, xi[1]), g.cell_of(2, xi[2])};
-    for (int dz = -1; dz <= 1; ++dz)
-        for (int dy = -1; dy <= 1; ++dy)
-            for (int dx = -1; dx <= 1; ++dx) {
-                const int d[3] = {dx, dy, dz};
-                long c[3];
-                int s[3];
-                bool inside = true;
-                for (int a = 0; a < 3; ++a) {
-                    c[a] = ci[a] + d[a];
-                    s[a] = c[a] < 0 ? -1 : c[a] >= g.cells[a] ? 1 : 0;
-                    if (s[a] != 0 && !g.periodic[a]) inside = false;
-                    c[a] -= s[a] * g.cells[a];
-                }
-                if (!inside) continue;
-                const uint32_t code = (s[0] + 1) + 3 * (s[1] + 1) + 9 * (s[2] + 1);
-                const double *sh = shift[code];
-                const size_t cell = g.flat(c[0], c[1], c[2]);
-                for (uint32_t k = bins.start[cell]; k < bins.start[cell + 1]; ++k) {
-                    const uint32_t j = bins.particles[k];
-                    if (j <= i || (p.frozen[i] && p.frozen[j])) continue;
-                    const double cut = p.radius[i] + p.radius[j] + skin;
-                    double rsq = 0.0;
+void for_each_pair(const Particles &p, const Grid &g, const Bins &bins, const double (*shift)[3],
+                   double skin, Visit &&visit) {
+    for (long cz = 0; cz < g.cells[2]; ++cz)
+        for (long cy = 0; cy < g.cells[1]; ++cy)
+            for (long cx = 0; cx < g.cells[0]; ++cx) {
+                const size_t home = g.flat(cx, cy, cz);
+                const long ci[3] = {cx, cy, cz};
+                for (int offset = 13; offset < 27; ++offset) { // (0,0,0) and the 13 after it
+                    const int d[3] = {offset % 3 - 1, (offset / 3) % 3 - 1, offset / 9 - 1};
+                    long c[3];
+                    int s[3];
+                    bool inside = true;
                     for (int a = 0; a < 3; ++a) {
-                        const double del = xi[a] - (p.x[3 * j + a] + sh[a]);
-                        rsq += del * del;
+                        c[a] = ci[a] + d[a];
+                        s[a] = c[a] < 0 ? -1 : c[a] >= g.cells[a] ? 1 : 0;
+                        if (s[a] != 0 && !g.periodic[a]) inside = false;
+                        c[a] -= s[a] * g.cells[a];
                     }
-                    if (rsq < cut * cut) visit(j | (code << 27));
+                    if (!inside) continue;
+                    const uint32_t code = (s[0] + 1) + 3 * (s[1] + 1) + 9 * (s[2] + 1);
+                    const double *sh = shift[code];
+                    const size_t other = g.flat(c[0], c[1], c[2]);
+                    for (uint32_t ka = bins.start[home]; ka < bins.start[home + 1]; ++ka) {
+                        const uint32_t a = bins.particles[ka];
+                        const double *xa = &p.x[3 * a];
+                        const uint32_t kb0 = other == home ? ka + 1 : bins.start[other];
+                        for (uint32_t kb = kb0; kb < bins.start[other + 1]; ++kb) {
+                            const uint32_t b = bins.particles[kb];
+                            if (p.frozen[a] && p.frozen[b]) continue;
+                            const double cut = p.radius[a] + p.radius[b] + skin;
+                            double rsq = 0.0;
+                            for (int k = 0; k < 3; ++k) {
+                                const double del = xa[k] - (p.x[3 * b + k] + sh[k]);
+                                rsq += del * del;
+                            }
+                            if (!(rsq < cut * cut)) continue;
+                            // listed under the lower index; seen from b, the shift is negated
+                            if (a < b) visit(a, b | (code << 27));
+                            else visit(b, a | ((26 - code) << 27));
+                        }
+                    }
                 }
             }
 }
@@ -193,18 +205,19 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
 
     // count, then fill: the list is allocated at its exact size
     std::vector<uint32_t> start(n + 1, 0);
-    for (size_t i = 0; i < n; ++i) {
-        uint32_t count = 0;
-        for_each_partner(p, g, bins, shift_, skin, i, [&](uint32_t) { ++count; });
-        start[i + 1] = start[i] + count;
-    }
+    for_each_pair(p, g, bins, shift_, skin, [&](uint32_t i, uint32_t) { ++start[i + 1]; });
+    for (size_t i = 0; i < n; ++i) start[i + 1] += start[i];
     std::vector<uint32_t> entry(start[n]);
+    {
+        std::vector<uint32_t> fill(start.begin(), start.end() - 1);
+        for_each_pair(p, g, bins, shift_, skin,
+                      [&](uint32_t i, uint32_t e) { entry[fill[i]++] = e; });
+    }
+    // Rows sorted by partner: the order in which forces are summed then does not
+    // depend on the grid, and so not on the skin. Rows are short: insertion sort.
     for (size_t i = 0; i < n; ++i) {
         uint32_t *row = &entry[start[i]];
-        size_t len = 0;
-        for_each_partner(p, g, bins, shift_, skin, i, [&](uint32_t e) { row[len++] = e; });
-        // Rows sorted by partner: the order in which forces are summed then does not
-        // depend on the grid, and so not on the skin. Rows are short: insertion sort.
+        const size_t len = start[i + 1] - start[i];
         for (size_t a = 1; a < len; ++a) {
             const uint32_t e = row[a];
             size_t b = a;

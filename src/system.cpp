@@ -244,6 +244,7 @@ void System::rebuild_neighbors(bool reorder) {
         const std::vector<uint32_t> order = NeighborList::cell_order(p_, box_);
         neighbors_.release(p_);
         p_.permute(order);
+        verlet_.prepare(p_, dt_); // per-particle factors follow the new order
     }
     neighbors_.build(p_, box_, skin_, law_.has_history());
 }
@@ -270,8 +271,7 @@ void System::compute_forces(bool shear_update) {
 }
 
 void System::check_stable() const {
-    const VelocityVerlet verlet(dt_);
-    const size_t i = verlet.first_unstable(p_, 0.5 * skin_);
+    const size_t i = verlet_.first_unstable(p_, 0.5 * skin_);
     if (i == p_.size()) return;
     fail(GRAN_ERR_UNSTABLE,
          "particle " + std::to_string(p_.id[i]) + " would move more than skin/2 = " +
@@ -301,10 +301,9 @@ void System::step(int64_t nsteps) {
         }
         needs_setup_ = false;
     }
-    const VelocityVerlet verlet(dt_);
     for (int64_t s = 0; s < nsteps; ++s) {
         check_stable();
-        verlet.initial(p_);
+        verlet_.initial(p_);
         // Reordering on a fixed schedule, not at rebuilds, keeps results independent
         // of the skin.
         const bool reorder = (step_ + 1) % kReorderEvery == 0;
@@ -321,7 +320,7 @@ void System::step(int64_t nsteps) {
             }
         }
         compute_forces(true);
-        verlet.final(p_);
+        verlet_.final(p_);
         ++step_;
         time_ += dt_;
     }

@@ -9,6 +9,7 @@
 
 #include "box.hpp"
 #include "contact.hpp"
+#include "integrator.hpp"
 #include "neighbor.hpp"
 #include "particles.hpp"
 
@@ -51,7 +52,8 @@ private:
     void require_still(const double *values, const char *what) const;
     // Wrap periodic coordinates of xs (3n values) into the box, setting images.
     void wrap_input(double *xs, int32_t *images, size_t n) const;
-    // Wrap, optionally reorder storage, rebuild the list.
+    // Wrap, rebuild the list; with reorder, first put storage in cell order (the
+    // setup evaluation always does, which also prepares the integrator).
     void rebuild_neighbors(bool reorder);
     void compute_forces(bool shear_update);
     void check_stable() const;
@@ -63,6 +65,7 @@ private:
     Box box_;
     ContactLaw law_;
     NeighborList neighbors_;
+    VelocityVerlet verlet_;
     double dt_ = 0.0;
     double skin_ = 0.1;
     double gravity_[3] = {0, 0, 0};
