@@ -168,24 +168,17 @@ std::vector<uint32_t> NeighborList::cell_order(const Particles &p, const Box &bo
 
 void NeighborList::release(const Particles &p) {
     // Touching pairs have nonzero history; key it by the pair's ids, lower id first,
-    // with the sign that goes with that orientation.
-    std::vector<CarriedHistory> found;
+    // with the sign that goes with that orientation. (Should this run out of memory
+    // halfway, the list stays and is set aside again next time: a pair carried twice
+    // carries the same values.)
     for (size_t i = 0; i < rows() && !history_.empty(); ++i)
         for (size_t e = row_start_[i]; e < row_start_[i + 1]; ++e) {
             const double *s = &history_[3 * e];
             if (s[0] == 0.0 && s[1] == 0.0 && s[2] == 0.0) continue;
             const int64_t a = p.id[i], b = p.id[partner(entry_[e])];
             const double sign = a < b ? 1.0 : -1.0;
-            found.push_back({std::min(a, b), std::max(a, b), {sign * s[0], sign * s[1], sign * s[2]}});
+            carried_.push_back({std::min(a, b), std::max(a, b), {sign * s[0], sign * s[1], sign * s[2]}});
         }
-    if (!found.empty()) {
-        // after a failed build, carried_ still holds what it had set aside then
-        found.insert(found.end(), carried_.begin(), carried_.end());
-        std::sort(found.begin(), found.end(), [](const CarriedHistory &l, const CarriedHistory &r) {
-            return l.lo != r.lo ? l.lo < r.lo : l.hi < r.hi;
-        });
-        carried_.swap(found);
-    }
     std::vector<uint32_t>().swap(entry_);
     std::vector<double>().swap(history_);
     std::vector<uint32_t>().swap(row_start_);
@@ -229,19 +222,15 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     std::vector<double> history;
     if (keep_history) {
         history.assign(3 * entry.size(), 0.0);
-        for (size_t i = 0; i < n && !carried_.empty(); ++i)
-            for (uint32_t e = start[i]; e < start[i + 1]; ++e) {
-                const int64_t a = p.id[i], b = p.id[partner(entry[e])];
-                const CarriedHistory key{std::min(a, b), std::max(a, b), {}};
-                const auto it = std::lower_bound(
-                    carried_.begin(), carried_.end(), key,
-                    [](const CarriedHistory &l, const CarriedHistory &r) {
-                        return l.lo != r.lo ? l.lo < r.lo : l.hi < r.hi;
-                    });
-                if (it == carried_.end() || it->lo != key.lo || it->hi != key.hi) continue;
-                const double sign = a < b ? 1.0 : -1.0;
-                for (int k = 0; k < 3; ++k) history[3 * e + k] = sign * it->shear[k];
-            }
+        for (const CarriedHistory &c : carried_) {
+            // the pair is listed under its lower storage index, if it still is
+            const uint32_t a = p.slot[static_cast<size_t>(c.lo)], b = p.slot[static_cast<size_t>(c.hi)];
+            const uint32_t i = std::min(a, b), j = std::max(a, b);
+            const double sign = i == a ? 1.0 : -1.0; // the carried shear goes with x_lo - x_hi
+            for (uint32_t e = start[i]; e < start[i + 1]; ++e)
+                if (partner(entry[e]) == j)
+                    for (int k = 0; k < 3; ++k) history[3 * e + k] = sign * c.shear[k];
+        }
     }
     std::vector<double> xhold(p.x.begin(), p.x.end());
 
