@@ -28,41 +28,55 @@ public:
     }
 
     // First half kick, then drift.
-    void initial(Particles &p) const { advance(p, true); }
-    // Second half kick.
-    void final(Particles &p) const { advance(p, false); }
+    void initial(Particles &p) const {
+        for (size_t i = 0; i < p.size(); ++i) {
+            if (p.frozen[i]) continue;
+            kick(p, i);
+            for (int k = 0; k < 3; ++k) p.x[3 * i + k] += dtv_ * p.v[3 * i + k];
+        }
+    }
+
+    // Second half kick. In the same pass, checks the next step as first_unstable()
+    // does, and returns what it would.
+    size_t final(Particles &p, double max_drift) const {
+        size_t unstable = p.size();
+        for (size_t i = 0; i < p.size(); ++i) {
+            if (p.frozen[i]) continue;
+            kick(p, i);
+            if (unstable == p.size() && !next_stable(p, i, max_drift * max_drift)) unstable = i;
+        }
+        return unstable;
+    }
 
     // The first free particle whose next half kick and drift would move it more than
     // max_drift or give a non-finite velocity or angular velocity; size() if none.
     // Reads only, so that a refused step leaves the state untouched.
     size_t first_unstable(const Particles &p, double max_drift) const {
-        const double limit = max_drift * max_drift;
-        for (size_t i = 0; i < p.size(); ++i) {
-            if (p.frozen[i]) continue;
-            double drift = 0.0;
-            bool finite = true;
-            for (int k = 0; k < 3; ++k) {
-                const double v = p.v[3 * i + k] + dtfm_[i] * p.force[3 * i + k];
-                const double w = p.omega[3 * i + k] + dtirotate_[i] * p.torque[3 * i + k];
-                drift += (dtv_ * v) * (dtv_ * v);
-                finite = finite && std::isfinite(v) && std::isfinite(w);
-            }
-            if (!finite || !(drift <= limit)) return i;
-        }
+        for (size_t i = 0; i < p.size(); ++i)
+            if (!p.frozen[i] && !next_stable(p, i, max_drift * max_drift)) return i;
         return p.size();
     }
 
 private:
-    void advance(Particles &p, bool drift) const {
-        for (size_t i = 0; i < p.size(); ++i) {
-            if (p.frozen[i]) continue;
-            double *v = &p.v[3 * i];
-            const double *f = &p.force[3 * i];
-            for (int k = 0; k < 3; ++k) v[k] += dtfm_[i] * f[k];
-            if (drift)
-                for (int k = 0; k < 3; ++k) p.x[3 * i + k] += dtv_ * v[k];
-            for (int k = 0; k < 3; ++k) p.omega[3 * i + k] += dtirotate_[i] * p.torque[3 * i + k];
+    void kick(Particles &p, size_t i) const {
+        for (int k = 0; k < 3; ++k) {
+            p.v[3 * i + k] += dtfm_[i] * p.force[3 * i + k];
+            p.omega[3 * i + k] += dtirotate_[i] * p.torque[3 * i + k];
         }
+    }
+
+    // The next half kick of particle i, as kick() would compute it, stays finite and
+    // drifts the particle by no more than sqrt(limit).
+    bool next_stable(const Particles &p, size_t i, double limit) const {
+        double drift = 0.0;
+        bool finite = true;
+        for (int k = 0; k < 3; ++k) {
+            const double v = p.v[3 * i + k] + dtfm_[i] * p.force[3 * i + k];
+            const double w = p.omega[3 * i + k] + dtirotate_[i] * p.torque[3 * i + k];
+            drift += (dtv_ * v) * (dtv_ * v);
+            finite = finite && std::isfinite(v) && std::isfinite(w);
+        }
+        return finite && drift <= limit;
     }
 
     double dtv_ = 0.0;

@@ -270,9 +270,19 @@ void System::compute_forces(bool shear_update) {
         }
 }
 
-void System::check_stable() const {
-    const size_t i = verlet_.first_unstable(p_, 0.5 * skin_);
+void System::check_stable() const { report_unstable(verlet_.first_unstable(p_, 0.5 * skin_)); }
+
+void System::report_nonfinite() const {
+    for (size_t k = 0; k < 3 * p_.size(); ++k)
+        if (!std::isfinite(p_.v[k]) || !std::isfinite(p_.omega[k]))
+            fail(GRAN_ERR_UNSTABLE, "particle " + std::to_string(p_.id[k / 3]) +
+                                        " reached a non-finite velocity in step " +
+                                        std::to_string(step_) + "; use a smaller timestep");
+}
+
+void System::report_unstable(size_t i) const {
     if (i == p_.size()) return;
+    report_nonfinite(); // a value already non-finite is named first
     fail(GRAN_ERR_UNSTABLE,
          "particle " + std::to_string(p_.id[i]) + " would move more than skin/2 = " +
              num(0.5 * skin_) + " or reach a non-finite velocity in step " +
@@ -300,9 +310,10 @@ void System::step(int64_t nsteps) {
             throw;
         }
         needs_setup_ = false;
+    } else {
+        check_stable();
     }
     for (int64_t s = 0; s < nsteps; ++s) {
-        check_stable();
         verlet_.initial(p_);
         // Reordering on a fixed schedule, not at rebuilds, keeps results independent
         // of the skin.
@@ -320,18 +331,14 @@ void System::step(int64_t nsteps) {
             }
         }
         compute_forces(true);
-        verlet_.final(p_);
+        // the second half kick checks the next step's first one as it goes
+        const size_t unstable = verlet_.final(p_, 0.5 * skin_);
         ++step_;
         time_ += dt_;
+        // after the call's last step, only a non-finite value is this call's to
+        // report; a step that would be too long is refused by the next call
+        if (unstable != p_.size()) s + 1 < nsteps ? report_unstable(unstable) : report_nonfinite();
     }
-    // the last half kick of the call is checked here; earlier ones by check_stable
-    for (size_t i = 0; i < p_.size(); ++i)
-        for (int k = 0; k < 3; ++k)
-            if (!std::isfinite(p_.v[3 * i + k]) || !std::isfinite(p_.omega[3 * i + k]))
-                fail(GRAN_ERR_UNSTABLE, "particle " + std::to_string(p_.id[i]) +
-                                            " reached a non-finite velocity in step " +
-                                            std::to_string(step_) +
-                                            "; use a smaller timestep");
 }
 
 void System::wrapped(size_t i, double x[3], int32_t image[3]) const {

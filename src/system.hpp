@@ -56,7 +56,13 @@ private:
     // setup evaluation always does, which also prepares the integrator).
     void rebuild_neighbors(bool reorder);
     void compute_forces(bool shear_update);
+    // Throws GRAN_ERR_UNSTABLE unless the next step is safe to take.
     void check_stable() const;
+    // Throws GRAN_ERR_UNSTABLE for particle i (none when i == size()), naming a
+    // non-finite value first if there is one.
+    void report_unstable(size_t i) const;
+    // Throws GRAN_ERR_UNSTABLE if any velocity or angular velocity is non-finite.
+    void report_nonfinite() const;
 
     // Storage is put back in cell order this often (LAMMPS sorts atoms as often).
     static constexpr int64_t kReorderEvery = 1000;
