@@ -21,13 +21,14 @@ INCLUDEDIR ?= $(PREFIX)/include
 
 CC ?= cc
 CXX ?= c++
-OPT ?= -O2
-# -ffp-contract=off: no fused multiply-add, so results match LAMMPS's own arithmetic
+OPT ?= -O3
+# -ffp-contract=off: no fused multiply-add, so results match LAMMPS's own arithmetic;
+# -fno-math-errno: sqrt need not set errno (results are the same)
 ARCH := $(if $(filter 1,$(NATIVE)),-march=native,)
 CXXFLAGS ?= $(OPT) -g
 CFLAGS ?= $(OPT) -g
 GRAN_CXXFLAGS := -std=c++17 -fPIC -fvisibility=hidden -fvisibility-inlines-hidden \
-    -ffp-contract=off -Wall -Wextra -Wshadow -Iinclude $(ARCH)
+    -ffp-contract=off -fno-math-errno -Wall -Wextra -Wshadow -Iinclude $(ARCH)
 TEST_CFLAGS := -std=c99 -pedantic -Wall -Wextra -Werror -Iinclude -ffp-contract=off
 LDLIBS_CXX := -lstdc++ -lm
 
