@@ -199,7 +199,13 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     // count, then fill: the list is allocated at its exact size
     std::vector<uint32_t> start(n + 1, 0);
     for_each_pair(p, g, bins, shift_, skin, [&](uint32_t i, uint32_t) { ++start[i + 1]; });
-    for (size_t i = 0; i < n; ++i) start[i + 1] += start[i];
+    uint64_t total = 0;
+    for (size_t i = 0; i < n; ++i) {
+        total += start[i + 1];
+        if (total > UINT32_MAX)
+            fail(GRAN_ERR_NOMEM, "the neighbor list would exceed 2^32 pairs; use a smaller skin");
+        start[i + 1] = static_cast<uint32_t>(total);
+    }
     std::vector<uint32_t> entry(start[n]);
     {
         std::vector<uint32_t> fill(start.begin(), start.end() - 1);

@@ -19,9 +19,7 @@ namespace gran {
 
 class NeighborList {
 public:
-    static constexpr unsigned kShiftBits = 5;                  // 27 image shifts
     static constexpr uint32_t kIndexMask = (1u << 27) - 1;     // up to 2^27 particles
-    static constexpr uint32_t kNoShift = 13;                   // (0, 0, 0)
     static constexpr size_t kMaxParticles = size_t(kIndexMask) + 1;
 
     // Set the history of touching pairs aside, keyed by particle ids, and free the
@@ -53,7 +51,6 @@ public:
     double *history() { return history_.empty() ? nullptr : history_.data(); }
     // Image shift vectors (3 doubles per code) for the box of the last build.
     const double *shift(uint32_t code) const { return shift_[code]; }
-    bool built() const { return !row_start_.empty(); }
 
 private:
     // History of a touching pair set aside across a rebuild: lo < hi are the

@@ -1,0 +1,65 @@
+// The loop over listed pairs that applies the contact law to the touching ones.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "contact.hpp"
+#include "neighbor.hpp"
+#include "particles.hpp"
+
+namespace gran {
+
+// Sum the forces and torques of all touching pairs into p.force and p.torque, and
+// erase the history of pairs that have come apart; returns the number of contacts.
+// The kernel is a template so that each model's loop is compiled without per-pair
+// branching on the model. (A branch-free pass that first marks touching pairs was
+// measured slower: the touching test predicts well.)
+template <gran_model M>
+inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams kp) {
+    const double *x = p.x.data(), *v = p.v.data(), *w = p.omega.data();
+    const double *radius = p.radius.data(), *mass = p.mass.data();
+    const unsigned char *frozen = p.frozen.data();
+    double *f = p.force.data(), *t = p.torque.data();
+    const uint32_t *entries = list.entries();
+    double *history = list.history();
+    size_t contacts = 0;
+
+    for (size_t i = 0; i < list.rows(); ++i) {
+        const double xi[3] = {x[3 * i], x[3 * i + 1], x[3 * i + 2]};
+        const double radi = radius[i];
+        for (size_t e = list.row_begin(i); e < list.row_end(i); ++e) {
+            const uint32_t j = NeighborList::partner(entries[e]);
+            const double *sh = list.shift(NeighborList::shift_code(entries[e]));
+            // j's periodic image, formed as LAMMPS forms a ghost's coordinates
+            const double del[3] = {xi[0] - (x[3 * j] + sh[0]), xi[1] - (x[3 * j + 1] + sh[1]),
+                                   xi[2] - (x[3 * j + 2] + sh[2])};
+            const double rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
+            const double radj = radius[j];
+            const double radsum = radi + radj;
+            double *shear = M == GRAN_HOOKE ? nullptr : &history[3 * e];
+            if (rsq >= radsum * radsum) {
+                // the contact is open: its history is erased
+                if constexpr (M != GRAN_HOOKE) shear[0] = shear[1] = shear[2] = 0.0;
+                continue;
+            }
+            double meff = mass[i] * mass[j] / (mass[i] + mass[j]);
+            if (frozen[i]) meff = mass[j];
+            if (frozen[j]) meff = mass[i];
+
+            double fij[3], tor[3];
+            contact_force<M>(kp, del, rsq, radi, radj, &v[3 * i], &v[3 * j], &w[3 * i],
+                             &w[3 * j], meff, shear, fij, tor);
+            for (int k = 0; k < 3; ++k) {
+                f[3 * i + k] += fij[k];
+                t[3 * i + k] -= radi * tor[k];
+                f[3 * j + k] -= fij[k];
+                t[3 * j + k] -= radj * tor[k];
+            }
+            ++contacts;
+        }
+    }
+    return contacts;
+}
+
+} // namespace gran
