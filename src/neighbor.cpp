@@ -187,6 +187,7 @@ void NeighborList::release(const Particles &p) {
 
 void NeighborList::build(const Particles &p, const Box &box, double skin, bool keep_history) {
     check_box(p, box, skin);
+    const size_t previous = size(); // a good guess at the new list's size
     release(p);
     const size_t n = p.size();
     for (int code = 0; code < 27; ++code) {
@@ -196,9 +197,13 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     const Grid g = make_grid(p, box, skin);
     const Bins bins(p, g);
 
-    // count, then fill: the list is allocated at its exact size
+    // one search collects the pairs, a counting sort by row lays them out
+    std::vector<uint64_t> pairs;
+    pairs.reserve(previous + previous / 8 + 16);
+    for_each_pair(p, g, bins, shift_, skin,
+                  [&](uint32_t i, uint32_t e) { pairs.push_back(uint64_t(i) << 32 | e); });
     std::vector<uint32_t> start(n + 1, 0);
-    for_each_pair(p, g, bins, shift_, skin, [&](uint32_t i, uint32_t) { ++start[i + 1]; });
+    for (const uint64_t pr : pairs) ++start[(pr >> 32) + 1];
     uint64_t total = 0;
     for (size_t i = 0; i < n; ++i) {
         total += start[i + 1];
@@ -209,9 +214,9 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     std::vector<uint32_t> entry(start[n]);
     {
         std::vector<uint32_t> fill(start.begin(), start.end() - 1);
-        for_each_pair(p, g, bins, shift_, skin,
-                      [&](uint32_t i, uint32_t e) { entry[fill[i]++] = e; });
+        for (const uint64_t pr : pairs) entry[fill[pr >> 32]++] = static_cast<uint32_t>(pr);
     }
+    std::vector<uint64_t>().swap(pairs);
     // Rows sorted by partner: the order in which forces are summed then does not
     // depend on the grid, and so not on the skin. Rows are short: insertion sort.
     for (size_t i = 0; i < n; ++i) {

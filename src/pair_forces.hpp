@@ -30,10 +30,15 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
         const double radi = radius[i];
         for (size_t e = list.row_begin(i); e < list.row_end(i); ++e) {
             const uint32_t j = NeighborList::partner(entries[e]);
-            const double *sh = list.shift(NeighborList::shift_code(entries[e]));
-            // j's periodic image, formed as LAMMPS forms a ghost's coordinates
-            const double del[3] = {xi[0] - (x[3 * j] + sh[0]), xi[1] - (x[3 * j + 1] + sh[1]),
-                                   xi[2] - (x[3 * j + 2] + sh[2])};
+            const uint32_t code = NeighborList::shift_code(entries[e]);
+            double del[3];
+            if (code == 13) {
+                for (int k = 0; k < 3; ++k) del[k] = xi[k] - x[3 * j + k];
+            } else {
+                // j's periodic image, formed as LAMMPS forms a ghost's coordinates
+                const double *sh = list.shift(code);
+                for (int k = 0; k < 3; ++k) del[k] = xi[k] - (x[3 * j + k] + sh[k]);
+            }
             const double rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
             const double radj = radius[j];
             const double radsum = radi + radj;
