@@ -181,6 +181,7 @@ void NeighborList::release(const Particles &p) {
         }
     std::vector<uint32_t>().swap(entry_);
     std::vector<double>().swap(history_);
+    std::vector<unsigned char>().swap(history_set_);
     std::vector<uint32_t>().swap(row_start_);
     std::vector<double>().swap(xhold_);
 }
@@ -231,16 +232,20 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     }
 
     std::vector<double> history;
+    std::vector<unsigned char> history_set;
     if (keep_history) {
         history.assign(3 * entry.size(), 0.0);
+        history_set.assign(entry.size(), 0);
         for (const CarriedHistory &c : carried_) {
             // the pair is listed under its lower storage index, if it still is
             const uint32_t a = p.slot[static_cast<size_t>(c.lo)], b = p.slot[static_cast<size_t>(c.hi)];
             const uint32_t i = std::min(a, b), j = std::max(a, b);
             const double sign = i == a ? 1.0 : -1.0; // the carried shear goes with x_lo - x_hi
             for (uint32_t e = start[i]; e < start[i + 1]; ++e)
-                if (partner(entry[e]) == j)
+                if (partner(entry[e]) == j) {
                     for (int k = 0; k < 3; ++k) history[3 * e + k] = sign * c.shear[k];
+                    history_set[e] = 1;
+                }
         }
     }
     std::vector<double> xhold(p.x.begin(), p.x.end());
@@ -248,6 +253,7 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     row_start_.swap(start);
     entry_.swap(entry);
     history_.swap(history);
+    history_set_.swap(history_set);
     xhold_.swap(xhold);
     std::vector<CarriedHistory>().swap(carried_);
 }

@@ -49,6 +49,9 @@ public:
     static uint32_t shift_code(uint32_t entry) { return entry >> 27; }
     const uint32_t *entries() const { return entry_.data(); }
     double *history() { return history_.empty() ? nullptr : history_.data(); }
+    // One flag per entry, set while its history may be nonzero, so that the many
+    // open pairs are passed over without touching their history.
+    unsigned char *history_set() { return history_set_.empty() ? nullptr : history_set_.data(); }
     // Image shift vectors (3 doubles per code) for the box of the last build.
     const double *shift(uint32_t code) const { return shift_[code]; }
 
@@ -63,6 +66,7 @@ private:
     std::vector<uint32_t> row_start_;
     std::vector<uint32_t> entry_;
     std::vector<double> history_;  // 3 per entry, or empty
+    std::vector<unsigned char> history_set_; // 1 per entry, or empty
     std::vector<double> xhold_;    // positions at the last build
     std::vector<CarriedHistory> carried_;
     double shift_[27][3] = {};

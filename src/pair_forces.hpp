@@ -23,6 +23,7 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
     double *f = p.force.data(), *t = p.torque.data();
     const uint32_t *entries = list.entries();
     double *history = list.history();
+    unsigned char *history_set = list.history_set();
     size_t contacts = 0;
 
     for (size_t i = 0; i < list.rows(); ++i) {
@@ -45,9 +46,15 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
             double *shear = M == GRAN_HOOKE ? nullptr : &history[3 * e];
             if (rsq >= radsum * radsum) {
                 // the contact is open: its history is erased
-                if constexpr (M != GRAN_HOOKE) shear[0] = shear[1] = shear[2] = 0.0;
+                if constexpr (M != GRAN_HOOKE) {
+                    if (history_set[e]) {
+                        shear[0] = shear[1] = shear[2] = 0.0;
+                        history_set[e] = 0;
+                    }
+                }
                 continue;
             }
+            if constexpr (M != GRAN_HOOKE) history_set[e] = 1;
             double meff = mass[i] * mass[j] / (mass[i] + mass[j]);
             if (frozen[i]) meff = mass[j];
             if (frozen[j]) meff = mass[i];
