@@ -10,7 +10,7 @@
 enum { STEPS = 2000 };
 static const double TOLERANCE = 1e-8;
 
-typedef enum { GAS, CHUTE } scene;
+typedef enum { GAS, MONO_GAS, CHUTE } scene;
 
 typedef struct {
     const char *name;
@@ -90,6 +90,12 @@ static void make_gas(setup *s) {
     fill_lattice(s, 0, 1000, cells, a, 0.0, 0.1, 5.0);
 }
 
+/* The same gas with every diameter 1, for the original gran/hertzian. */
+static void make_mono_gas(setup *s) {
+    make_gas(s);
+    for (size_t i = 0; i < s->n; ++i) s->radius[i] = 0.5;
+}
+
 /* Flow down a rough incline: a frozen random base, free particles above it, gravity
  * tilted by 26 degrees; periodic in x and y, walls-free open z. */
 static void make_chute(setup *s) {
@@ -145,13 +151,20 @@ static void write_lammps_inputs(const parity_case *pc, const setup *s, const cha
     fprintf(f, "units lj\natom_style sphere\nboundary %s %s %s\ncomm_modify vel yes\n",
             s->periodic[0] ? "p" : "f", s->periodic[1] ? "p" : "f", s->periodic[2] ? "p" : "f");
     fprintf(f, "read_data data.gran\n");
+    /* Today's LAMMPS has no gran/hertzian. For spheres of diameter d its factor
+       sqrt(delta/d) is 2/d times gran/hertz/history's sqrt(delta d/4), so the original
+       style is gran/hertz/history with all four coefficients scaled by 2/d. */
+    const int hertzian = pc->model == GRAN_HERTZIAN;
+    const double scale = hertzian ? 2.0 / (2.0 * s->radius[0]) : 1.0;
     char kt[64] = "NULL", gt[64] = "NULL";
-    if (pc->tangential) {
-        snprintf(kt, sizeof kt, "%.17g", pc->kt);
-        snprintf(gt, sizeof gt, "%.17g", pc->gamma_t);
+    if (pc->tangential || hertzian) {
+        snprintf(kt, sizeof kt, "%.17g", scale * (pc->tangential ? pc->kt : pc->kn * 2.0 / 7.0));
+        snprintf(gt, sizeof gt, "%.17g",
+                 scale * (pc->tangential ? pc->gamma_t : 0.5 * pc->gamma_n));
     }
     fprintf(f, "pair_style %s %.17g %s %.17g %s %.17g %d%s\npair_coeff * *\n",
-            gran_model_name(pc->model), pc->kn, kt, pc->gamma_n, gt, pc->xmu, pc->dampflag,
+            gran_model_name(hertzian ? GRAN_HERTZ_HISTORY : pc->model), scale * pc->kn, kt,
+            scale * pc->gamma_n, gt, pc->xmu, pc->dampflag,
             pc->limit_damping ? " limit_damping" : "");
     fprintf(f, "neighbor 0.1 bin\nneigh_modify delay 0 every 1 check yes\n");
     fprintf(f, "timestep %.17g\n", s->dt);
@@ -268,6 +281,7 @@ static void run_case(void **state) {
     setup s;
     rng_state = 12345;
     if (pc->kind == GAS) make_gas(&s);
+    else if (pc->kind == MONO_GAS) make_mono_gas(&s);
     else make_chute(&s);
 
     char dir[] = "/tmp/gran-parity-XXXXXX";
@@ -298,6 +312,8 @@ static parity_case cases[] = {
     {"gas hooke limit_damping", GAS, GRAN_HOOKE, 2e5, 400, 0.5, 1, 0, 0, 0, 1},
     {"gas hooke/hist limit_damping", GAS, GRAN_HOOKE_HISTORY, 2e5, 400, 0.5, 1, 0, 0, 0, 1},
     {"gas hertz/hist limit_damping", GAS, GRAN_HERTZ_HISTORY, 2e5, 400, 0.5, 1, 0, 0, 0, 1},
+    {"d=1 gas gran/hertzian", MONO_GAS, GRAN_HERTZIAN, 2e5, 50, 0.5, 1, 0, 0, 0, 0},
+    {"d=1 gas hertzian Kt,gt", MONO_GAS, GRAN_HERTZIAN, 2e5, 50, 0.3, 1, 1, 7e4, 40, 0},
     {"chute gran/hooke", CHUTE, GRAN_HOOKE, 2e5, 50, 0.5, 1, 0, 0, 0, 0},
     {"chute gran/hooke/history", CHUTE, GRAN_HOOKE_HISTORY, 2e5, 50, 0.5, 0, 0, 0, 0, 0},
     {"chute gran/hertz/history", CHUTE, GRAN_HERTZ_HISTORY, 2e5, 50, 0.5, 1, 0, 0, 0, 0},
