@@ -131,8 +131,9 @@ GRAN_API int gran_version_number(void);
 /** @} */
 /* ------------------------------------------------------------------------------------ */
 /** @name Configuration
- * Every successful setter marks the system so that the next gran_step() begins with a
- * setup force evaluation that does not advance shear history, as a LAMMPS `run` does. */
+ * Every successful setter (but gran_set_threads()) marks the system so that the next
+ * gran_step() begins with a setup force evaluation that does not advance shear history,
+ * as a LAMMPS `run` does. */
 /** @{ */
 
 /**
@@ -295,8 +296,10 @@ GRAN_API gran_status gran_add_particles(gran_system *sys, size_t n, const double
  * @brief Freeze or release one particle (LAMMPS `fix freeze`).
  *
  * A frozen particle never moves: freezing sets its velocity and angular velocity to zero,
- * and it reports zero force and torque. Pairs of frozen particles are skipped. A free
- * particle touching a frozen one uses its own mass as the effective mass.
+ * and it reports zero force and torque. Pairs of frozen particles are skipped (as with
+ * LAMMPS `neigh_modify exclude`), so two touching particles that are both frozen lose
+ * their contact history. A free particle touching a frozen one uses its own mass as the
+ * effective mass.
  * @param[in,out] sys    The system.
  * @param[in]      id     Particle id.
  * @param[in]      frozen 1 to freeze, 0 to release.
@@ -375,8 +378,9 @@ GRAN_API gran_status gran_set_omegas(gran_system *sys, const double *omega, size
  * Before each step, the step is checked: if a particle would move more than skin/2 or
  * reach a non-finite velocity, the call fails with ::GRAN_ERR_UNSTABLE and the system is
  * left exactly at the end of the last complete step (the message names the particle and
- * the step). A non-finite velocity produced by the last half kick of the call is
- * reported after that step, which is then kept.
+ * the step). Only the neighbor list may have been rebuilt (see gran_neighbor_count()):
+ * particles, forces and contact history are as they were. A non-finite velocity produced
+ * by the last half kick of the call is reported after that step, which is then kept.
  * If memory runs out while the neighbor list is rebuilt in the middle of a step, the
  * call fails with ::GRAN_ERR_NOMEM after that step's drift; the system stays consistent
  * and the next call restarts from a setup evaluation.

@@ -21,34 +21,52 @@ namespace {
 using gran::fail;
 using gran::num;
 
+// Record a message on sys; without memory for it, record nothing rather than throw.
+void record(const gran_system *sys, const char *message) noexcept {
+    if (!sys) return;
+    std::string &error = const_cast<gran_system *>(sys)->error;
+    try {
+        error = message;
+    } catch (...) {
+        error.clear();
+    }
+}
+
 // Run body; turn whatever it throws into a status and a message on sys.
 template <class Body>
-gran_status guarded(const gran_system *sys, Body &&body) {
-    gran_status status = GRAN_OK;
-    std::string message;
+gran_status guarded(const gran_system *sys, Body &&body) noexcept {
     try {
         body();
+        record(sys, "");
+        return GRAN_OK;
     } catch (const gran::Error &e) {
-        status = e.status();
-        message = e.what();
+        record(sys, e.what());
+        return e.status();
     } catch (const std::bad_alloc &) {
-        status = GRAN_ERR_NOMEM;
-        message = "out of memory; the system is unchanged";
+        record(sys, "out of memory");
+        return GRAN_ERR_NOMEM;
     } catch (const std::exception &e) {
-        status = GRAN_ERR_INTERNAL;
-        message = std::string("internal error: ") + e.what();
-    } catch (...) {
-        status = GRAN_ERR_INTERNAL;
-        message = "internal error: unknown exception";
-    }
-    if (sys) {
-        try {
-            const_cast<gran_system *>(sys)->error = message;
-        } catch (...) {
-            const_cast<gran_system *>(sys)->error.clear();
+        record(sys, "internal error (please report it): ");
+        if (sys) {
+            try {
+                const_cast<gran_system *>(sys)->error += e.what();
+            } catch (...) {
+            }
         }
+        return GRAN_ERR_INTERNAL;
+    } catch (...) {
+        record(sys, "internal error (please report it): unknown exception");
+        return GRAN_ERR_INTERNAL;
     }
-    return status;
+}
+
+// Enum arguments are read as the integers they are, so that a value outside the
+// enum is not undefined behaviour before it can be rejected.
+template <class Enum> int as_int(Enum value) {
+    int code;
+    static_assert(sizeof code == sizeof value, "enums are int-sized");
+    std::memcpy(&code, &value, sizeof code);
+    return code;
 }
 
 // gran_system with a NULL check: the error can go nowhere but the status.
@@ -109,7 +127,9 @@ void need_exact_count(const gran_system *sys, size_t n) {
                                  std::to_string(count) + " particles; pass gran_count()");
 }
 
-bool valid_model(int model) { return model >= GRAN_HOOKE && model <= GRAN_HERTZIAN; }
+bool valid_model(gran_model model) {
+    return as_int(model) >= GRAN_HOOKE && as_int(model) <= GRAN_HERTZIAN;
+}
 
 // Copy a per-particle array out, in ascending id order.
 template <class T>
@@ -148,7 +168,7 @@ const char *gran_last_error(const gran_system *sys) {
 }
 
 const char *gran_status_string(gran_status status) {
-    switch (status) {
+    switch (as_int(status)) {
     case GRAN_OK: return "ok";
     case GRAN_ERR_INVALID: return "invalid argument";
     case GRAN_ERR_NOMEM: return "out of memory";
@@ -186,6 +206,9 @@ gran_status gran_set_box(gran_system *sys, const double lo[3], const double hi[3
                 fail(GRAN_ERR_INVALID, "hi[" + std::to_string(a) + "] = " + num(hi[a]) +
                                            " must be greater than lo[" + std::to_string(a) +
                                            "] = " + num(lo[a]));
+            if (!std::isfinite(hi[a] - lo[a]))
+                fail(GRAN_ERR_INVALID, "the box length hi[" + std::to_string(a) + "] - lo[" +
+                                           std::to_string(a) + "] overflows; use a smaller box");
             need_flag(periodic[a], element("periodic", a).c_str());
             flags[a] = periodic[a] != 0;
         }
@@ -223,7 +246,7 @@ gran_status gran_set_pair_style(gran_system *sys, gran_model model, double kn, d
     GRAN_REQUIRE_HANDLE(sys);
     return guarded(sys, [&] {
         if (!valid_model(model))
-            fail(GRAN_ERR_INVALID, "model = " + std::to_string(static_cast<int>(model)) +
+            fail(GRAN_ERR_INVALID, "model = " + std::to_string(as_int(model)) +
                                        " is not a gran_model (GRAN_HOOKE .. GRAN_HERTZIAN)");
         need_positive(kn, "kn");
         need_nonnegative(gamma_n, "gamma_n");
@@ -271,7 +294,7 @@ gran_status gran_model_from_name(const char *name, gran_model *out) {
 }
 
 const char *gran_model_name(gran_model model) {
-    switch (model) {
+    switch (as_int(model)) {
     case GRAN_HOOKE: return "gran/hooke";
     case GRAN_HOOKE_HISTORY: return "gran/hooke/history";
     case GRAN_HERTZ_HISTORY: return "gran/hertz/history";
@@ -297,6 +320,7 @@ gran_status gran_add_particles(gran_system *sys, size_t n, const double *x, cons
     GRAN_REQUIRE_HANDLE(sys);
     return guarded(sys, [&] {
         if (n == 0) return;
+        sys->sys.require_room(n); // before reading 3n values
         need(x, "x");
         need(radius, "radius");
         need(density, "density");

@@ -53,20 +53,20 @@ Grid make_grid(const Particles &p, const Box &box, double skin) {
         g.origin[a] = lo;
         extent[a] = hi - lo;
         min_cells[a] = box.periodic[a] ? 3 : 1;
-        const double fit = std::min(std::floor(extent[a] / cutoff), double(1L << 20));
+        // (no particles: cutoff 0, one cell or three)
+        const double fit = cutoff > 0.0 ? std::min(std::floor(extent[a] / cutoff), double(1L << 20)) : 0.0;
         g.cells[a] = std::max(min_cells[a], static_cast<long>(fit));
     }
-    // A dilute system in a large domain does not need more cells than particles.
+    // A dilute system in a large domain does not need more cells than particles:
+    // coarsen the axis with the most cells first, so that one particle far away
+    // along one axis does not merge the cells of the others.
     const size_t max_cells = std::max<size_t>(2 * n, 64);
-    bool shrunk = true;
-    while (g.total() > max_cells && shrunk) {
-        shrunk = false;
-        for (int a = 0; a < 3; ++a) {
-            if (g.cells[a] > min_cells[a]) {
-                g.cells[a] = std::max(min_cells[a], g.cells[a] / 2);
-                shrunk = true;
-            }
-        }
+    while (g.total() > max_cells) {
+        int widest = -1;
+        for (int a = 0; a < 3; ++a)
+            if (g.cells[a] > min_cells[a] && (widest < 0 || g.cells[a] > g.cells[widest])) widest = a;
+        if (widest < 0) break;
+        g.cells[widest] = std::max(min_cells[widest], g.cells[widest] / 2);
     }
     for (int a = 0; a < 3; ++a)
         g.inv_width[a] = extent[a] > 0.0 ? static_cast<double>(g.cells[a]) / extent[a] : 0.0;
@@ -93,13 +93,17 @@ namespace {
 struct Bins {
     std::vector<uint32_t> start, particles; // start: one per cell, plus an end
 
+    // Within a cell, particles come in id order: the binning then depends on the
+    // positions and ids alone, never on the storage order it starts from.
     Bins(const Particles &p, const Grid &g) : start(g.total() + 1, 0), particles(p.size()) {
         const size_t n = p.size();
         for (size_t i = 0; i < n; ++i) ++start[cell_of(p, g, i) + 1];
         for (size_t c = 0; c < g.total(); ++c) start[c + 1] += start[c];
         std::vector<uint32_t> fill(start.begin(), start.end() - 1);
-        for (size_t i = 0; i < n; ++i)
-            particles[fill[cell_of(p, g, i)]++] = static_cast<uint32_t>(i);
+        for (size_t id = 0; id < n; ++id) {
+            const uint32_t i = p.slot[id];
+            particles[fill[cell_of(p, g, i)]++] = i;
+        }
     }
     static size_t cell_of(const Particles &p, const Grid &g, size_t i) {
         const double *xi = &p.x[3 * i];
@@ -179,6 +183,7 @@ void NeighborList::release(const Particles &p) {
             const double sign = a < b ? 1.0 : -1.0;
             carried_.push_back({std::min(a, b), std::max(a, b), {sign * s[0], sign * s[1], sign * s[2]}});
         }
+    if (!entry_.empty()) size_hint_ = entry_.size();
     std::vector<uint32_t>().swap(entry_);
     std::vector<double>().swap(history_);
     std::vector<unsigned char>().swap(history_set_);
@@ -187,20 +192,18 @@ void NeighborList::release(const Particles &p) {
 }
 
 void NeighborList::build(const Particles &p, const Box &box, double skin, bool keep_history) {
-    check_box(p, box, skin);
-    const size_t previous = size(); // a good guess at the new list's size
     release(p);
     const size_t n = p.size();
     for (int code = 0; code < 27; ++code) {
         const int s[3] = {code % 3 - 1, (code / 3) % 3 - 1, code / 9 - 1};
-        for (int a = 0; a < 3; ++a) shift_[code][a] = s[a] * box.length(a);
+        for (int a = 0; a < 3; ++a) shift_[code][a] = s[a] == 0 ? 0.0 : s[a] * box.length(a);
     }
     const Grid g = make_grid(p, box, skin);
     const Bins bins(p, g);
 
     // one search collects the pairs, a counting sort by row lays them out
     std::vector<uint64_t> pairs;
-    pairs.reserve(previous + previous / 8 + 16);
+    pairs.reserve(size_hint_ + size_hint_ / 8 + 16);
     for_each_pair(p, g, bins, shift_, skin,
                   [&](uint32_t i, uint32_t e) { pairs.push_back(uint64_t(i) << 32 | e); });
     std::vector<uint32_t> start(n + 1, 0);
@@ -221,7 +224,7 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     // Rows sorted by partner: the order in which forces are summed then does not
     // depend on the grid, and so not on the skin. Rows are short: insertion sort.
     for (size_t i = 0; i < n; ++i) {
-        uint32_t *row = &entry[start[i]];
+        uint32_t *row = entry.data() + start[i];
         const size_t len = start[i + 1] - start[i];
         for (size_t a = 1; a < len; ++a) {
             const uint32_t e = row[a];

@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cstddef>
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -16,6 +17,13 @@
 #include "particles.hpp"
 
 namespace gran {
+
+// The history of one listed pair as it was before an evaluation changed it.
+struct SavedHistory {
+    size_t entry;
+    double shear[3];
+    unsigned char set;
+};
 
 class NeighborList {
 public:
@@ -26,8 +34,9 @@ public:
     // list. Call before reordering particles; build() calls it too.
     void release(const Particles &p);
 
-    // Rebuild from the current (already wrapped) positions. Frozen-frozen pairs are
-    // left out. When keep_history, the history of pairs present before and after is
+    // Rebuild from the current (already wrapped) positions, in a box that passed
+    // check_box(). Frozen-frozen pairs are left out, as with LAMMPS's neigh_modify
+    // exclude, so their history does not outlast a rebuild. When keep_history, the history of pairs present before and after is
     // kept and new pairs start at zero; otherwise no history is stored.
     void build(const Particles &p, const Box &box, double skin, bool keep_history);
 
@@ -52,6 +61,13 @@ public:
     // One flag per entry, set while its history may be nonzero, so that the many
     // open pairs are passed over without touching their history.
     unsigned char *history_set() { return history_set_.empty() ? nullptr : history_set_.data(); }
+    // Put back history saved while an evaluation changed it (see pair_forces).
+    void restore(const std::vector<SavedHistory> &saved) {
+        for (auto it = saved.rbegin(); it != saved.rend(); ++it) {
+            std::copy(it->shear, it->shear + 3, &history_[3 * it->entry]);
+            history_set_[it->entry] = it->set;
+        }
+    }
     // Image shift vectors (3 doubles per code) for the box of the last build.
     const double *shift(uint32_t code) const { return shift_[code]; }
 
@@ -69,6 +85,7 @@ private:
     std::vector<unsigned char> history_set_; // 1 per entry, or empty
     std::vector<double> xhold_;    // positions at the last build
     std::vector<CarriedHistory> carried_;
+    size_t size_hint_ = 0; // the size of the last list, to reserve for the next
     double shift_[27][3] = {};
 };
 

@@ -2,7 +2,9 @@
 #pragma once
 
 #include <cstddef>
+#include <algorithm>
 #include <cstdint>
+#include <vector>
 
 #include "contact.hpp"
 #include "neighbor.hpp"
@@ -12,11 +14,14 @@ namespace gran {
 
 // Sum the forces and torques of all touching pairs into p.force and p.torque, and
 // erase the history of pairs that have come apart; returns the number of contacts.
+// With saved, the history of every pair the evaluation changes is recorded there
+// first, so that the change can be undone.
 // The kernel is a template so that each model's loop is compiled without per-pair
 // branching on the model. (A branch-free pass that first marks touching pairs was
 // measured slower: the touching test predicts well.)
 template <gran_model M>
-inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams kp) {
+inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams kp,
+                          std::vector<SavedHistory> *saved) {
     const double *x = p.x.data(), *v = p.v.data(), *w = p.omega.data();
     const double *radius = p.radius.data(), *mass = p.mass.data();
     const unsigned char *frozen = p.frozen.data();
@@ -48,13 +53,18 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
                 // the contact is open: its history is erased
                 if constexpr (M != GRAN_HOOKE) {
                     if (history_set[e]) {
+                        if (saved) saved->push_back({e, {shear[0], shear[1], shear[2]}, 1});
                         shear[0] = shear[1] = shear[2] = 0.0;
                         history_set[e] = 0;
                     }
                 }
                 continue;
             }
-            if constexpr (M != GRAN_HOOKE) history_set[e] = 1;
+            SavedHistory before;
+            if constexpr (M != GRAN_HOOKE) {
+                if (saved) before = {e, {shear[0], shear[1], shear[2]}, history_set[e]};
+                history_set[e] = 1;
+            }
             double meff = mass[i] * mass[j] / (mass[i] + mass[j]);
             if (frozen[i]) meff = mass[j];
             if (frozen[j]) meff = mass[i];
@@ -62,6 +72,8 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
             double fij[3], tor[3];
             contact_force<M>(kp, del, rsq, radi, radj, &v[3 * i], &v[3 * j], &w[3 * i],
                              &w[3 * j], meff, shear, fij, tor);
+            if constexpr (M != GRAN_HOOKE)
+                if (saved && !std::equal(shear, shear + 3, before.shear)) saved->push_back(before);
             for (int k = 0; k < 3; ++k) {
                 f[3 * i + k] += fij[k];
                 t[3 * i + k] -= radi * tor[k];

@@ -95,11 +95,23 @@ void System::wrap_input(double *xs, int32_t *images, size_t n) const {
 
 void System::add_particles(size_t n, const double *x, const double *v, const double *omega,
                            const double *radius, const double *density, int64_t *ids) {
+    require_room(n);
     require_in_box(x, n);
     const size_t old_n = p_.size();
-    if (n > NeighborList::kMaxParticles - old_n)
-        fail(GRAN_ERR_RANGE, "adding " + std::to_string(n) + " particles would exceed the limit of " +
-                                 std::to_string(NeighborList::kMaxParticles));
+    std::vector<double> masses(n);
+    for (size_t k = 0; k < n; ++k) {
+        const double r = radius[k];
+        // the operation order of LAMMPS's read_data, for bitwise-equal masses
+        masses[k] = density[k] * (4.0 * M_PI / 3.0 * r * r * r);
+        const double inertia = 0.4 * masses[k] * r * r;
+        if (!(masses[k] > 0.0) || !std::isfinite(masses[k]) || !(inertia > 0.0) ||
+            !std::isfinite(inertia))
+            fail(GRAN_ERR_INVALID, "radius[" + std::to_string(k) + "] = " + num(r) +
+                                       " with density[" + std::to_string(k) + "] = " +
+                                       num(density[k]) + " gives mass " + num(masses[k]) +
+                                       " and moment of inertia " + num(inertia) +
+                                       ", beyond the range of doubles; rescale the units");
+    }
     std::vector<double> xs(x, x + 3 * n);
     std::vector<int32_t> images(3 * n, 0);
     wrap_input(xs.data(), images.data(), n);
@@ -118,10 +130,8 @@ void System::add_particles(size_t n, const double *x, const double *v, const dou
             p_.v[3 * i + a] = v ? v[3 * k + a] : 0.0;
             p_.omega[3 * i + a] = omega ? omega[3 * k + a] : 0.0;
         }
-        const double r = radius[k];
-        p_.radius[i] = r;
-        // the operation order of LAMMPS's read_data, for bitwise-equal masses
-        p_.mass[i] = density[k] * (4.0 * M_PI / 3.0 * r * r * r);
+        p_.radius[i] = radius[k];
+        p_.mass[i] = masses[k];
         p_.id[i] = first_id + static_cast<int64_t>(k);
         p_.slot[static_cast<size_t>(p_.id[i])] = static_cast<uint32_t>(i);
         if (ids) ids[k] = p_.id[i];
@@ -129,17 +139,27 @@ void System::add_particles(size_t n, const double *x, const double *v, const dou
     needs_setup_ = true;
 }
 
+void System::require_room(size_t n) const {
+    if (n > NeighborList::kMaxParticles - p_.size())
+        fail(GRAN_ERR_RANGE, "adding " + std::to_string(n) + " particles to " +
+                                 std::to_string(p_.size()) + " would exceed the limit of " +
+                                 std::to_string(NeighborList::kMaxParticles));
+}
+
 size_t System::index_of(int64_t id) const {
     if (id < 0 || static_cast<uint64_t>(id) >= p_.slot.size())
-        fail(GRAN_ERR_RANGE, "no particle has id " + std::to_string(id) + " (ids are 0 to " +
-                                 std::to_string(static_cast<int64_t>(p_.slot.size()) - 1) + ")");
+        fail(GRAN_ERR_RANGE, "no particle has id " + std::to_string(id) +
+                                 (p_.slot.empty() ? std::string(" (there are no particles)")
+                                                  : " (ids are 0 to " +
+                                                        std::to_string(p_.slot.size() - 1) + ")"));
     return p_.slot[static_cast<size_t>(id)];
 }
 
 void System::set_frozen(size_t i, bool frozen) {
     p_.frozen[i] = frozen;
     if (frozen)
-        for (int k = 0; k < 3; ++k) p_.v[3 * i + k] = p_.omega[3 * i + k] = 0.0;
+        for (int k = 0; k < 3; ++k)
+            p_.v[3 * i + k] = p_.omega[3 * i + k] = p_.force[3 * i + k] = p_.torque[3 * i + k] = 0.0;
     needs_setup_ = true;
 }
 
@@ -201,16 +221,20 @@ void System::rebuild_neighbors(bool reorder) {
     neighbors_.build(p_, box_, skin_, law_.has_history());
 }
 
-void System::compute_forces(bool shear_update) {
+void System::compute_forces(bool shear_update, std::vector<SavedHistory> *saved) {
     std::fill(p_.force.begin(), p_.force.end(), 0.0);
     std::fill(p_.torque.begin(), p_.torque.end(), 0.0);
     const KernelParams kp{law_.kn,      law_.kt(),          law_.gamma_n, law_.gamma_t(),
                           law_.xmu,     dt_,                law_.limit_damping, shear_update};
     switch (law_.model) {
-    case GRAN_HOOKE: contacts_ = pair_forces<GRAN_HOOKE>(p_, neighbors_, kp); break;
-    case GRAN_HOOKE_HISTORY: contacts_ = pair_forces<GRAN_HOOKE_HISTORY>(p_, neighbors_, kp); break;
-    case GRAN_HERTZ_HISTORY: contacts_ = pair_forces<GRAN_HERTZ_HISTORY>(p_, neighbors_, kp); break;
-    case GRAN_HERTZIAN: contacts_ = pair_forces<GRAN_HERTZIAN>(p_, neighbors_, kp); break;
+    case GRAN_HOOKE: contacts_ = pair_forces<GRAN_HOOKE>(p_, neighbors_, kp, saved); break;
+    case GRAN_HOOKE_HISTORY:
+        contacts_ = pair_forces<GRAN_HOOKE_HISTORY>(p_, neighbors_, kp, saved);
+        break;
+    case GRAN_HERTZ_HISTORY:
+        contacts_ = pair_forces<GRAN_HERTZ_HISTORY>(p_, neighbors_, kp, saved);
+        break;
+    case GRAN_HERTZIAN: contacts_ = pair_forces<GRAN_HERTZIAN>(p_, neighbors_, kp, saved); break;
     }
     // gravity after contacts (fix gravity); frozen particles report nothing (fix freeze)
     const size_t n = p_.size();
@@ -247,18 +271,20 @@ void System::step(int64_t nsteps) {
     if (nsteps == 0) return;
     if (needs_setup_) {
         // As LAMMPS's setup: a fresh list, and forces without advancing shear history.
-        // If the first step is then refused, the forces from before come back, so that
-        // the failed call changes nothing that can be observed.
+        // If the first step is then refused, forces and history are put back, so that
+        // the failed call leaves the particles and their contacts as they were.
+        rebuild_neighbors(true);
         std::vector<double> force(p_.force), torque(p_.torque);
         const size_t contacts = contacts_;
-        rebuild_neighbors(true);
-        compute_forces(false);
+        std::vector<SavedHistory> saved;
         try {
+            compute_forces(false, &saved);
             check_stable();
-        } catch (const Error &) {
+        } catch (...) {
             p_.force.swap(force);
             p_.torque.swap(torque);
             contacts_ = contacts;
+            neighbors_.restore(saved);
             throw;
         }
         needs_setup_ = false;
@@ -267,8 +293,9 @@ void System::step(int64_t nsteps) {
     }
     for (int64_t s = 0; s < nsteps; ++s) {
         verlet_.initial(p_);
-        // Reordering on a fixed schedule, not at rebuilds, keeps results independent
-        // of the skin.
+        // Reordering on a fixed schedule, not at rebuilds, keeps the order of summation
+        // independent of the skin (results are bitwise the same on open axes; on
+        // periodic ones, wrapping only at rebuilds still rounds differently).
         const bool reorder = (step_ + 1) % kReorderEvery == 0;
         if (reorder || neighbors_.needs_rebuild(p_, skin_)) {
             try {
@@ -280,9 +307,12 @@ void System::step(int64_t nsteps) {
                                          std::to_string(step_ + 1) +
                                          "; the system was left after that step's drift and "
                                          "restarts with a setup evaluation");
+            } catch (...) {
+                needs_setup_ = true;
+                throw;
             }
         }
-        compute_forces(true);
+        compute_forces(true, nullptr);
         // the second half kick checks the next step's first one as it goes
         const size_t unstable = verlet_.final(p_, 0.5 * skin_);
         ++step_;

@@ -35,6 +35,8 @@ public:
 
     void step(int64_t nsteps);
 
+    // Throws GRAN_ERR_RANGE unless n more particles fit.
+    void require_room(size_t n) const;
     // Throws GRAN_ERR_RANGE for an id that names no particle.
     size_t index_of(int64_t id) const;
     const Particles &particles() const { return p_; }
@@ -55,7 +57,9 @@ private:
     // Wrap, rebuild the list; with reorder, first put storage in cell order (the
     // setup evaluation always does, which also prepares the integrator).
     void rebuild_neighbors(bool reorder);
-    void compute_forces(bool shear_update);
+    // Contact forces plus gravity, from zero; with saved, history
+    // changed on the way is recorded there (see pair_forces).
+    void compute_forces(bool shear_update, std::vector<SavedHistory> *saved);
     // Throws GRAN_ERR_UNSTABLE unless the next step is safe to take.
     void check_stable() const;
     // Throws GRAN_ERR_UNSTABLE for particle i (none when i == size()), naming a

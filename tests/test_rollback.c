@@ -1,0 +1,154 @@
+/* Refused calls change nothing, and inputs at the edges of the double range are
+ * refused or handled, never a trap or a silent loss. Each case here once failed. */
+#define _GNU_SOURCE /* feenableexcept */
+#include "support.h"
+
+#include <fenv.h>
+
+static const double LO[3] = {0, 0, 0}, HI[3] = {20, 20, 20};
+static const int OPEN[3] = {0, 0, 0};
+
+/* A refused first step after a state change must not scramble forces, although
+ * the setup reorders storage: particles added later sort before the first ones. */
+static void test_refused_setup_keeps_forces_per_id(void **state) {
+    (void)state;
+    gran_system *sys = make_system(LO, HI, OPEN, 1e-4, GRAN_HOOKE_HISTORY, 2000, 50, 0.5, 1);
+    const double g[3] = {0, 0, -10};
+    const double x[12] = {15, 15, 1, 15, 15, 2.0, 1, 1, 1, 1, 1, 1.95};
+    const double r[4] = {0.5, 0.5, 0.5, 0.5}, rho[4] = {1, 2, 3, 4};
+    assert_ok(gran_set_gravity(sys, g), sys);
+    assert_ok(gran_add_particles(sys, 2, x, NULL, NULL, r, rho, NULL), sys);
+    assert_ok(gran_step(sys, 3), sys);
+    assert_ok(gran_add_particles(sys, 2, x + 6, NULL, NULL, r + 2, rho + 2, NULL), sys);
+    snapshot before = take_snapshot(sys);
+    assert_ok(gran_set_timestep(sys, 10.0), sys);
+    assert_int_equal(gran_step(sys, 1), GRAN_ERR_UNSTABLE);
+    assert_unchanged(sys, &before);
+    free_snapshot(&before);
+    gran_destroy(sys);
+}
+
+/* Two systems through the same setters, one with a refused step in between, go on
+ * identically: the setup's Coulomb rescaling of history was undone. */
+static gran_system *sliding_pair(void) {
+    gran_system *sys = make_system(LO, HI, OPEN, 1e-4, GRAN_HOOKE_HISTORY, 2000, 50, 0.5, 1);
+    const double g[3] = {0, 0, -10};
+    const double x[6] = {5, 5, 5, 5.3, 5, 5.95}, v[6] = {0, 0, 0, 0.5, 0, 0};
+    const double r[2] = {0.5, 0.5}, rho[2] = {1, 1};
+    assert_ok(gran_set_gravity(sys, g), sys);
+    assert_ok(gran_add_particles(sys, 2, x, v, NULL, r, rho, NULL), sys);
+    assert_ok(gran_set_frozen(sys, 0, 1), sys);
+    assert_ok(gran_step(sys, 200), sys);
+    assert_true(gran_contact_count(sys) == 1);
+    return sys;
+}
+
+static void test_refused_setup_keeps_history(void **state) {
+    (void)state;
+    gran_system *a = sliding_pair(), *b = sliding_pair();
+    gran_system *both[2] = {a, b};
+    for (int k = 0; k < 2; ++k) {
+        /* a friction so low that the setup evaluation rescales the history */
+        assert_ok(gran_set_pair_style(both[k], GRAN_HOOKE_HISTORY, 2000, 50, 0.001, 1), both[k]);
+        assert_ok(gran_set_timestep(both[k], 1.0), both[k]);
+        if (k == 0) assert_int_equal(gran_step(a, 1), GRAN_ERR_UNSTABLE);
+        assert_ok(gran_set_pair_style(both[k], GRAN_HOOKE_HISTORY, 2000, 50, 0.5, 1), both[k]);
+        assert_ok(gran_set_timestep(both[k], 1e-4), both[k]);
+        assert_ok(gran_step(both[k], 50), both[k]);
+    }
+    snapshot sa = take_snapshot(a), sb = take_snapshot(b);
+    assert_snapshots_identical(&sa, &sb);
+    free_snapshot(&sa);
+    free_snapshot(&sb);
+    gran_destroy(a);
+    gran_destroy(b);
+}
+
+/* A box whose length overflows would make every distance NaN: refused. */
+static void test_box_length_overflow_is_refused(void **state) {
+    (void)state;
+    gran_system *sys = NULL;
+    const double lo[3] = {-1e308, 0, 0}, hi[3] = {1e308, 1, 1};
+    assert_int_equal(gran_create(&sys), GRAN_OK);
+    assert_status_msg(gran_set_box(sys, lo, hi, OPEN), GRAN_ERR_INVALID, sys, "overflows");
+    gran_destroy(sys);
+}
+
+/* Radii whose mass or moment of inertia leaves the range of doubles are refused,
+ * naming the radius, and nothing is added. */
+static void test_mass_out_of_range_is_refused(void **state) {
+    (void)state;
+    gran_system *sys = make_system(LO, HI, OPEN, 1e-4, GRAN_HOOKE, 2000, 50, 0.5, 1);
+    const double x[6] = {1, 1, 1, 3, 3, 3}, rho[2] = {1, 1};
+    const double tiny[2] = {0.5, 1e-110}, huge[2] = {0.5, 1e110};
+    assert_status_msg(gran_add_particles(sys, 2, x, NULL, NULL, tiny, rho, NULL),
+                      GRAN_ERR_INVALID, sys, "radius[1]");
+    assert_status_msg(gran_add_particles(sys, 2, x, NULL, NULL, huge, rho, NULL),
+                      GRAN_ERR_INVALID, sys, "radius[1]");
+    assert_int_equal(gran_count(sys), 0);
+    gran_destroy(sys);
+}
+
+/* A count beyond the limit is refused before any array is read (these hold one
+ * particle each). */
+static void test_huge_count_is_refused_before_reading(void **state) {
+    (void)state;
+    gran_system *sys = make_system(LO, HI, OPEN, 1e-4, GRAN_HOOKE, 2000, 50, 0.5, 1);
+    const double x[3] = {1, 1, 1}, r[1] = {0.5}, rho[1] = {1};
+    const size_t n = (size_t)1 << 40;
+    assert_status_msg(gran_add_particles(sys, n, x, NULL, NULL, r, rho, NULL), GRAN_ERR_RANGE,
+                      sys, "limit");
+    assert_int_equal(gran_count(sys), 0);
+    gran_destroy(sys);
+}
+
+/* Stepping with no particles, periodic or not, is fine even with floating-point
+ * exceptions trapping. */
+static void test_empty_system_steps_without_traps(void **state) {
+    (void)state;
+    const int periodic[3] = {1, 1, 1};
+    const int *axes[2] = {OPEN, periodic};
+    for (int k = 0; k < 2; ++k) {
+        gran_system *sys = make_system(LO, HI, axes[k], 1e-4, GRAN_HOOKE_HISTORY, 2000, 50, 0.5, 1);
+        feenableexcept(FE_INVALID | FE_DIVBYZERO | FE_OVERFLOW);
+        gran_status st = gran_step(sys, 10);
+        fedisableexcept(FE_INVALID | FE_DIVBYZERO | FE_OVERFLOW);
+        assert_int_equal(st, GRAN_OK);
+        assert_int_equal(gran_current_step(sys), 10);
+        gran_destroy(sys);
+    }
+}
+
+/* Freezing a particle zeroes what it reports at once, not only after a step. */
+static void test_freezing_zeroes_reported_force(void **state) {
+    (void)state;
+    gran_system *sys = make_system(LO, HI, OPEN, 1e-4, GRAN_HOOKE, 2000, 50, 0.5, 1);
+    const double g[3] = {0, 0, -1}, x[3] = {5, 5, 5}, r[1] = {0.5}, rho[1] = {1};
+    double f[3], t[3];
+    assert_ok(gran_set_gravity(sys, g), sys);
+    assert_ok(gran_add_particles(sys, 1, x, NULL, NULL, r, rho, NULL), sys);
+    assert_ok(gran_step(sys, 2), sys);
+    assert_ok(gran_get_forces(sys, f, 1), sys);
+    assert_true(f[2] < 0.0);
+    assert_ok(gran_set_frozen(sys, 0, 1), sys);
+    assert_ok(gran_get_forces(sys, f, 1), sys);
+    assert_ok(gran_get_torques(sys, t, 1), sys);
+    for (int k = 0; k < 3; ++k) {
+        assert_true(f[k] == 0.0);
+        assert_true(t[k] == 0.0);
+    }
+    gran_destroy(sys);
+}
+
+int main(void) {
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_refused_setup_keeps_forces_per_id),
+        cmocka_unit_test(test_refused_setup_keeps_history),
+        cmocka_unit_test(test_box_length_overflow_is_refused),
+        cmocka_unit_test(test_mass_out_of_range_is_refused),
+        cmocka_unit_test(test_huge_count_is_refused_before_reading),
+        cmocka_unit_test(test_empty_system_steps_without_traps),
+        cmocka_unit_test(test_freezing_zeroes_reported_force),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
