@@ -62,7 +62,7 @@ gran_status guarded(const gran_system *sys, Body &&body) noexcept {
 
 // Enum arguments are read as the integers they are, so that a value outside the
 // enum is not undefined behaviour before it can be rejected.
-template <class Enum> int as_int(Enum value) {
+template <class Enum> int as_int(const Enum &value) {
     int code;
     static_assert(sizeof code == sizeof value, "enums are int-sized");
     std::memcpy(&code, &value, sizeof code);
@@ -127,7 +127,7 @@ void need_exact_count(const gran_system *sys, size_t n) {
                                  std::to_string(count) + " particles; pass gran_count()");
 }
 
-bool valid_model(gran_model model) {
+bool valid_model(const gran_model &model) {
     return as_int(model) >= GRAN_HOOKE && as_int(model) <= GRAN_HERTZIAN;
 }
 
