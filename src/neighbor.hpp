@@ -52,8 +52,8 @@ public:
 
     size_t size() const { return entry_.size(); }
     size_t rows() const { return row_start_.empty() ? 0 : row_start_.size() - 1; }
-    size_t row_begin(size_t i) const { return row_start_[i]; }
-    size_t row_end(size_t i) const { return row_start_[i + 1]; }
+    // Row i holds entries row_starts()[i] to row_starts()[i + 1].
+    const uint32_t *row_starts() const { return row_start_.data(); }
     static uint32_t partner(uint32_t entry) { return entry & kIndexMask; }
     static uint32_t shift_code(uint32_t entry) { return entry >> 27; }
     const uint32_t *entries() const { return entry_.data(); }

@@ -30,11 +30,19 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
     double *history = list.history();
     unsigned char *history_set = list.history_set();
     size_t contacts = 0;
+    // Local copies: the flag stores below go through unsigned char, which may alias
+    // anything, so the compiler would otherwise reload these from the list each time.
+    const uint32_t *row_start = list.row_starts();
+    const size_t rows = list.rows();
+    double shift[27][3];
+    for (uint32_t c = 0; c < 27; ++c)
+        for (int k = 0; k < 3; ++k) shift[c][k] = list.shift(c)[k];
 
-    for (size_t i = 0; i < list.rows(); ++i) {
+    for (size_t i = 0; i < rows; ++i) {
         const double xi[3] = {x[3 * i], x[3 * i + 1], x[3 * i + 2]};
         const double radi = radius[i];
-        for (size_t e = list.row_begin(i); e < list.row_end(i); ++e) {
+        const size_t end = row_start[i + 1];
+        for (size_t e = row_start[i]; e < end; ++e) {
             const uint32_t j = NeighborList::partner(entries[e]);
             const uint32_t code = NeighborList::shift_code(entries[e]);
             double del[3];
@@ -42,7 +50,7 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
                 for (int k = 0; k < 3; ++k) del[k] = xi[k] - x[3 * j + k];
             } else {
                 // j's periodic image, formed as LAMMPS forms a ghost's coordinates
-                const double *sh = list.shift(code);
+                const double *sh = shift[code];
                 for (int k = 0; k < 3; ++k) del[k] = xi[k] - (x[3 * j + k] + sh[k]);
             }
             const double rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
