@@ -107,6 +107,14 @@ static inline void assert_snapshots_identical(const snapshot *a, const snapshot 
     assert_memory_equal(a->image, b->image, 3 * n * sizeof(int32_t) + (n == 0));
 }
 
+/* Assert that two systems are in the same state, bit for bit. */
+static inline void assert_systems_identical(const gran_system *a, const gran_system *b) {
+    snapshot sa = take_snapshot(a), sb = take_snapshot(b);
+    assert_snapshots_identical(&sa, &sb);
+    free_snapshot(&sa);
+    free_snapshot(&sb);
+}
+
 /* Assert that a system's state equals an earlier snapshot, bit for bit. */
 static inline void assert_unchanged(const gran_system *sys, const snapshot *before) {
     snapshot now = take_snapshot(sys);

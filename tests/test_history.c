@@ -203,10 +203,7 @@ static void test_history_survives_rebuilds_exactly(void **state) {
     const bed_config c = {GRAN_HOOKE_HISTORY, 4, 0.0, 0, 10.0};
     gran_system *a = NULL, *b = NULL;
     run_two_skins(c, test_quick() ? 1500 : 3000, &a, &b);
-    snapshot sa = take_snapshot(a), sb = take_snapshot(b);
-    assert_snapshots_identical(&sa, &sb);
-    free_snapshot(&sa);
-    free_snapshot(&sb);
+    assert_systems_identical(a, b);
     gran_destroy(a);
     gran_destroy(b);
 }

@@ -56,10 +56,7 @@ static void test_refused_setup_keeps_history(void **state) {
         assert_ok(gran_set_timestep(both[k], 1e-4), both[k]);
         assert_ok(gran_step(both[k], 50), both[k]);
     }
-    snapshot sa = take_snapshot(a), sb = take_snapshot(b);
-    assert_snapshots_identical(&sa, &sb);
-    free_snapshot(&sa);
-    free_snapshot(&sb);
+    assert_systems_identical(a, b);
     gran_destroy(a);
     gran_destroy(b);
 }
