@@ -29,6 +29,7 @@ class NeighborList {
 public:
     static constexpr uint32_t kIndexMask = (1u << 27) - 1;     // up to 2^27 particles
     static constexpr size_t kMaxParticles = size_t(kIndexMask) + 1;
+    static constexpr uint32_t kNoShift = 13; // the shift code of (0, 0, 0)
 
     // Set the history of touching pairs aside, keyed by particle ids, and free the
     // list. Call before reordering particles; build() calls it too.

@@ -46,7 +46,7 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
             const uint32_t j = NeighborList::partner(entries[e]);
             const uint32_t code = NeighborList::shift_code(entries[e]);
             double del[3];
-            if (code == 13) {
+            if (code == NeighborList::kNoShift) {
                 for (int k = 0; k < 3; ++k) del[k] = xi[k] - x[3 * j + k];
             } else {
                 // j's periodic image, formed as LAMMPS forms a ghost's coordinates
