@@ -2,6 +2,8 @@
  *
  * `make demo` builds and runs it. It shows the whole libgran workflow: configure a
  * system, add particles, freeze some, step, read state back, and check every status.
+ * With a file name as argument, it also writes the final positions and velocities
+ * there, one particle a line in id order, for comparison with other runs.
  * Reduced units: grain diameter about 1, density 1, gravity 1.
  */
 #define _POSIX_C_SOURCE 199309L /* for clock_gettime */
@@ -51,7 +53,7 @@ static double seconds(void) {
 #define NTOTAL (NBED + NGRAIN)
 #define ROWS 20                          /* rows of the progress table */
 
-int main(void) {
+int main(int argc, char **argv) {
     /* contact law (LAMMPS: pair_style gran/hooke/history 2000 NULL 50 NULL 0.5 1) */
     const double kn = 2000.0, gamma_n = 50.0, xmu = 0.5;
     const int dampflag = 1;
@@ -144,6 +146,21 @@ int main(void) {
            "%.2f, %.3g particle-steps/s\n",
            ke, ke / ke_peak, (unsigned long)gran_contact_count(sys), ztop,
            NTOTAL * (double)(ROWS * chunk) / busy);
+
+    /* optionally, the final state, to compare runs (and languages) digit for digit */
+    if (argc > 1) {
+        FILE *out = fopen(argv[1], "w");
+        if (!out) {
+            perror(argv[1]);
+            gran_destroy(sys);
+            return EXIT_FAILURE;
+        }
+        CHECK(gran_get_velocities(sys, v, NTOTAL));
+        for (int p = 0; p < NTOTAL; ++p)
+            fprintf(out, "%.17g %.17g %.17g %.17g %.17g %.17g\n", x[3 * p], x[3 * p + 1],
+                    x[3 * p + 2], v[3 * p], v[3 * p + 1], v[3 * p + 2]);
+        fclose(out);
+    }
     gran_destroy(sys);
     return EXIT_SUCCESS;
 }
