@@ -5,7 +5,8 @@
 #   make demo       pour a few thousand particles onto a rough bed
 #   make bench      chute-flow benchmark
 #   make docs       Doxygen HTML (warnings are errors)
-#   make install    PREFIX=/usr/local DESTDIR=
+#   make install    PREFIX=/usr/local DESTDIR=  (C, and the Fortran module and library)
+#   make install-python                          (the Python package, into PYTHON_SITE)
 #   NATIVE=1        build for this CPU (-march=native)
 
 VERSION_PART = $(shell sed -n 's/^\#define GRAN_VERSION_$(1) *\([0-9]*\).*/\1/p' include/gran.h)
@@ -42,7 +43,8 @@ RPATH := -Wl,-rpath,$(CURDIR)/lib
 TESTS := $(patsubst tests/%.c,build/tests/%,$(wildcard tests/test_*.c))
 TEST_SUPPORT := tests/support.h
 
-.PHONY: all check memcheck demo bench docs install clean deps-test deps-docs header-check symbols-check
+.PHONY: all check memcheck demo bench docs install clean deps-test deps-docs header-check symbols-check \
+    python-check fortran-check cross-check install-python
 
 all: $(STATIC) $(SHARED)
 
@@ -63,7 +65,8 @@ $(SHARED): $(OBJS) src/gran.map
 
 # ---- tests ------------------------------------------------------------------------
 deps-test:
-	@sh tools/ensure-packages.sh libcmocka-dev valgrind lammps
+	@sh tools/ensure-packages.sh libcmocka-dev valgrind lammps gfortran python3-numpy \
+	    python3-venv python3-setuptools python3-wheel
 
 build/tests/%: tests/%.c $(TEST_SUPPORT) include/gran.h $(SHARED) | deps-test
 	@mkdir -p $(dir $@)
@@ -83,10 +86,35 @@ symbols-check: $(SHARED)
 	if [ -n "$$bad" ]; then echo "non-gran symbols exported:"; echo "$$bad"; exit 1; fi; \
 	echo "exported symbols: only gran_*"
 
-check: all header-check symbols-check $(TESTS)
+check: all header-check symbols-check $(TESTS) python-check fortran-check cross-check
 	@status=0; for t in $(TESTS); do echo "== $$t"; (cd build/tests && ./$$(basename $$t)) || status=1; done; exit $$status
 
-memcheck: all $(TESTS)
+# ---- bindings ---------------------------------------------------------------------
+# Python: the machine's python3 (NumPy or not) and Debian's, which has python3-numpy.
+PYTHON ?= python3
+SYSTEM_PYTHON ?= /usr/bin/python3
+python-check: $(SHARED) | deps-test
+	@echo "== Python binding, $(PYTHON)"
+	$(PYTHON) -m unittest discover -s tests/python -v
+	@echo "== Python binding, $(SYSTEM_PYTHON)"
+	$(SYSTEM_PYTHON) -m unittest discover -s tests/python -v
+	@echo "== pip install bindings/python, offline, into a fresh venv"
+	rm -rf build/venv
+	$(SYSTEM_PYTHON) -m venv --system-site-packages build/venv
+	build/venv/bin/python -m pip install -q --no-build-isolation --no-deps --no-index bindings/python
+	cd build && GRAN_LIBRARY=$(CURDIR)/$(SHARED) venv/bin/python -c \
+	    'import gran, sys; sys.exit(gran.library_version() != "$(VERSION)")'
+	@echo "pip-installed package imports and finds libgran $(VERSION)"
+	rm -rf build/venv bindings/python/build bindings/python/*.egg-info
+
+-include bindings/fortran/Makefile.inc
+
+# The same pour in C, Fortran and Python ends in the same state, bit for bit.
+cross-check: build/examples/pour build/examples/pour_fortran $(SHARED) | deps-test
+	@echo "== examples in three languages"
+	sh tests/cross/run.sh build/examples/pour build/examples/pour_fortran $(PYTHON) $(SYSTEM_PYTHON)
+
+memcheck: all $(TESTS) fortran-memcheck
 	@status=0; for t in $(TESTS); do echo "== valgrind $$t"; \
 	  (cd build/tests && GRAN_TEST_QUICK=1 valgrind --error-exitcode=99 --leak-check=full \
 	    --show-leak-kinds=definite,indirect,possible --errors-for-leak-kinds=definite,indirect,possible \
@@ -115,7 +143,7 @@ docs: deps-docs
 	@mkdir -p build/docs
 	cd docs && ( cat Doxyfile; echo "PROJECT_NUMBER = $(VERSION)" ) | doxygen -
 
-install: all
+install: all fortran
 	install -d $(DESTDIR)$(INCLUDEDIR) $(DESTDIR)$(LIBDIR)/pkgconfig
 	install -m 644 include/gran.h $(DESTDIR)$(INCLUDEDIR)/gran.h
 	install -m 644 $(STATIC) $(DESTDIR)$(LIBDIR)/libgran.a
@@ -124,6 +152,14 @@ install: all
 	ln -sf $(SONAME) $(DESTDIR)$(LIBDIR)/libgran.so
 	sed -e 's|@PREFIX@|$(PREFIX)|' -e 's|@LIBDIR@|$(LIBDIR)|' -e 's|@INCLUDEDIR@|$(INCLUDEDIR)|' \
 	    -e 's|@VERSION@|$(VERSION)|' gran.pc.in > $(DESTDIR)$(LIBDIR)/pkgconfig/gran.pc
+	install -m 644 $(F_MOD) $(DESTDIR)$(INCLUDEDIR)/gran.mod
+	install -m 644 $(F_LIB) $(DESTDIR)$(LIBDIR)/libgran_fortran.a
+
+# The Python package, copied where the system's python3 looks (no network needed).
+PYTHON_SITE ?= $(PREFIX)/lib/python3/dist-packages
+install-python:
+	install -d $(DESTDIR)$(PYTHON_SITE)/gran
+	install -m 644 bindings/python/gran/*.py $(DESTDIR)$(PYTHON_SITE)/gran/
 
 clean:
 	rm -rf build lib

@@ -1,0 +1,910 @@
+!> gran.f90: Fortran 2008 binding of libgran (module `gran`), over the C ABI in gran.h.
+!>
+!> Conventions of this binding
+!> - Handles: type(gran_system_t). There is NO finalizer: call gran_destroy(sys) yourself.
+!>   (A finalizer would double-free after an intrinsic copy `b = a` of a handle.)
+!>   gran_destroy nulls the handle and is idempotent; any call on a destroyed or never
+!>   created handle returns GRAN_ERR_INVALID (the C library sees NULL) and never crashes.
+!> - Errors: every fallible wrapper takes optional trailing `stat` and `errmsg`, as
+!>   ALLOCATE does. With `stat` present, stat = GRAN_OK (0) on success, else the status,
+!>   and errmsg (if present) receives the message (left unchanged on success). With `stat`
+!>   absent, a failure writes "libgran: <function>: <message>" to stderr and ERROR STOPs.
+!>   Shape errors are caught here before calling C and give GRAN_ERR_INVALID; their
+!>   message is only in errmsg (gran_last_error(sys) still holds the library's last one).
+!> - Arrays are Fortran-shaped: vectors x(3,n), scalars r(n), ids integer(c_int64_t) ids(n),
+!>   images integer(c_int32_t) image(3,n); n is taken from the array sizes. Getters need
+!>   size(x,2) >= gran_count(sys) and fill the first gran_count(sys) columns.
+!> - Flags: periodic(3), frozen and limit_damping are Fortran LOGICAL. dampflag stays an
+!>   INTEGER 0/1, as in the LAMMPS pair_style command.
+!> - Ids are integer(c_int64_t); gran_step accepts a default or 64-bit integer count.
+module gran
+    use, intrinsic :: iso_c_binding
+    use, intrinsic :: iso_fortran_env, only: error_unit
+    implicit none
+    private
+
+    ! ---- public constants ----------------------------------------------------------
+    integer(c_int), parameter, public :: GRAN_VERSION_MAJOR = 0
+    integer(c_int), parameter, public :: GRAN_VERSION_MINOR = 1
+    integer(c_int), parameter, public :: GRAN_VERSION_PATCH = 0
+    !> The C macro GRAN_VERSION_NUMBER, renamed: Fortran names are case-insensitive and
+    !> gran_version_number() is the function giving the linked library's number.
+    integer(c_int), parameter, public :: GRAN_BINDING_VERSION_NUMBER = &
+        GRAN_VERSION_MAJOR * 10000 + GRAN_VERSION_MINOR * 100 + GRAN_VERSION_PATCH
+
+    integer(c_int), parameter, public :: GRAN_OK = 0
+    integer(c_int), parameter, public :: GRAN_ERR_INVALID = 1
+    integer(c_int), parameter, public :: GRAN_ERR_NOMEM = 2
+    integer(c_int), parameter, public :: GRAN_ERR_STATE = 3
+    integer(c_int), parameter, public :: GRAN_ERR_RANGE = 4
+    integer(c_int), parameter, public :: GRAN_ERR_IO = 5
+    integer(c_int), parameter, public :: GRAN_ERR_FORMAT = 6
+    integer(c_int), parameter, public :: GRAN_ERR_UNSTABLE = 7
+    integer(c_int), parameter, public :: GRAN_ERR_INTERNAL = 8
+
+    integer(c_int), parameter, public :: GRAN_HOOKE = 0
+    integer(c_int), parameter, public :: GRAN_HOOKE_HISTORY = 1
+    integer(c_int), parameter, public :: GRAN_HERTZ_HISTORY = 2
+    integer(c_int), parameter, public :: GRAN_HERTZIAN = 3
+
+    !> Opaque handle to one system. Default-initialized to "no system".
+    type, public :: gran_system_t
+        private
+        type(c_ptr) :: ptr = c_null_ptr
+    end type gran_system_t
+
+    ! ---- public procedures ---------------------------------------------------------
+    public :: gran_create, gran_destroy, gran_associated
+    public :: gran_last_error, gran_status_string, gran_version_string, gran_version_number
+    public :: gran_set_box, gran_set_timestep, gran_set_gravity, gran_set_skin
+    public :: gran_set_pair_style, gran_set_pair_style_name, gran_set_tangential
+    public :: gran_set_limit_damping, gran_model_from_name, gran_model_name, gran_set_threads
+    public :: gran_add_particles, gran_set_frozen, gran_get_frozen, gran_count
+    public :: gran_set_positions, gran_set_velocities, gran_set_omegas
+    public :: gran_step, gran_current_step, gran_current_time
+    public :: gran_get_ids, gran_get_positions, gran_get_images, gran_get_velocities
+    public :: gran_get_omegas, gran_get_forces, gran_get_torques, gran_get_radii
+    public :: gran_get_masses, gran_get_energy, gran_contact_count, gran_neighbor_count
+
+    !> gran_set_pair_style(sys, model, kn, gamma_n, xmu, dampflag [, stat, errmsg]):
+    !> model is GRAN_HOOKE... or a LAMMPS style name such as 'gran/hooke/history'.
+    interface gran_set_pair_style
+        module procedure set_pair_style_id, gran_set_pair_style_name
+    end interface gran_set_pair_style
+
+    !> gran_step(sys, nsteps [, stat, errmsg]) with nsteps default or 64-bit integer.
+    interface gran_step
+        module procedure step_i64, step_i32
+    end interface gran_step
+
+    ! ---- the C functions -----------------------------------------------------------
+    interface
+        function c_strlen(s) bind(c, name='strlen') result(n)
+            import :: c_ptr, c_size_t
+            type(c_ptr), value :: s
+            integer(c_size_t) :: n
+        end function
+        function c_gran_create(out) bind(c, name='gran_create') result(st)
+            import :: c_ptr, c_int
+            type(c_ptr), intent(out) :: out
+            integer(c_int) :: st
+        end function
+        subroutine c_gran_destroy(sys) bind(c, name='gran_destroy')
+            import :: c_ptr
+            type(c_ptr), value :: sys
+        end subroutine
+        function c_gran_last_error(sys) bind(c, name='gran_last_error') result(s)
+            import :: c_ptr
+            type(c_ptr), value :: sys
+            type(c_ptr) :: s
+        end function
+        function c_gran_status_string(st) bind(c, name='gran_status_string') result(s)
+            import :: c_ptr, c_int
+            integer(c_int), value :: st
+            type(c_ptr) :: s
+        end function
+        function c_gran_version_string() bind(c, name='gran_version_string') result(s)
+            import :: c_ptr
+            type(c_ptr) :: s
+        end function
+        function c_gran_version_number() bind(c, name='gran_version_number') result(v)
+            import :: c_int
+            integer(c_int) :: v
+        end function
+        function c_gran_set_box(sys, lo, hi, periodic) bind(c, name='gran_set_box') result(st)
+            import :: c_ptr, c_int, c_double
+            type(c_ptr), value :: sys
+            real(c_double), intent(in) :: lo(3), hi(3)
+            integer(c_int), intent(in) :: periodic(3)
+            integer(c_int) :: st
+        end function
+        function c_gran_set_timestep(sys, dt) bind(c, name='gran_set_timestep') result(st)
+            import :: c_ptr, c_int, c_double
+            type(c_ptr), value :: sys
+            real(c_double), value :: dt
+            integer(c_int) :: st
+        end function
+        function c_gran_set_gravity(sys, g) bind(c, name='gran_set_gravity') result(st)
+            import :: c_ptr, c_int, c_double
+            type(c_ptr), value :: sys
+            real(c_double), intent(in) :: g(3)
+            integer(c_int) :: st
+        end function
+        function c_gran_set_skin(sys, skin) bind(c, name='gran_set_skin') result(st)
+            import :: c_ptr, c_int, c_double
+            type(c_ptr), value :: sys
+            real(c_double), value :: skin
+            integer(c_int) :: st
+        end function
+        function c_gran_set_pair_style(sys, model, kn, gamma_n, xmu, dampflag) &
+                bind(c, name='gran_set_pair_style') result(st)
+            import :: c_ptr, c_int, c_double
+            type(c_ptr), value :: sys
+            integer(c_int), value :: model, dampflag
+            real(c_double), value :: kn, gamma_n, xmu
+            integer(c_int) :: st
+        end function
+        function c_gran_set_tangential(sys, kt, gamma_t) &
+                bind(c, name='gran_set_tangential') result(st)
+            import :: c_ptr, c_int, c_double
+            type(c_ptr), value :: sys
+            real(c_double), value :: kt, gamma_t
+            integer(c_int) :: st
+        end function
+        function c_gran_set_limit_damping(sys, on) &
+                bind(c, name='gran_set_limit_damping') result(st)
+            import :: c_ptr, c_int
+            type(c_ptr), value :: sys
+            integer(c_int), value :: on
+            integer(c_int) :: st
+        end function
+        function c_gran_model_from_name(name, model) &
+                bind(c, name='gran_model_from_name') result(st)
+            import :: c_char, c_int
+            character(kind=c_char), intent(in) :: name(*)
+            integer(c_int), intent(inout) :: model
+            integer(c_int) :: st
+        end function
+        function c_gran_model_name(model) bind(c, name='gran_model_name') result(s)
+            import :: c_ptr, c_int
+            integer(c_int), value :: model
+            type(c_ptr) :: s
+        end function
+        function c_gran_set_threads(sys, n) bind(c, name='gran_set_threads') result(st)
+            import :: c_ptr, c_int
+            type(c_ptr), value :: sys
+            integer(c_int), value :: n
+            integer(c_int) :: st
+        end function
+        function c_gran_add_particles(sys, n, x, v, omega, radius, density, ids) &
+                bind(c, name='gran_add_particles') result(st)
+            import :: c_ptr, c_int, c_size_t
+            type(c_ptr), value :: sys, x, v, omega, radius, density, ids
+            integer(c_size_t), value :: n
+            integer(c_int) :: st
+        end function
+        function c_gran_set_frozen(sys, id, frozen) bind(c, name='gran_set_frozen') result(st)
+            import :: c_ptr, c_int, c_int64_t
+            type(c_ptr), value :: sys
+            integer(c_int64_t), value :: id
+            integer(c_int), value :: frozen
+            integer(c_int) :: st
+        end function
+        function c_gran_get_frozen(sys, id, frozen) bind(c, name='gran_get_frozen') result(st)
+            import :: c_ptr, c_int, c_int64_t
+            type(c_ptr), value :: sys
+            integer(c_int64_t), value :: id
+            integer(c_int), intent(out) :: frozen
+            integer(c_int) :: st
+        end function
+        function c_gran_count(sys) bind(c, name='gran_count') result(n)
+            import :: c_ptr, c_size_t
+            type(c_ptr), value :: sys
+            integer(c_size_t) :: n
+        end function
+        ! gran_set_positions / velocities / omegas and the double getters share a shape:
+        ! (sys, double *buf, size_t n); they are bound through a c_ptr to the buffer.
+        function c_gran_set_positions(sys, x, n) bind(c, name='gran_set_positions') result(st)
+            import :: c_ptr, c_int, c_size_t
+            type(c_ptr), value :: sys, x
+            integer(c_size_t), value :: n
+            integer(c_int) :: st
+        end function
+        function c_gran_set_velocities(sys, x, n) &
+                bind(c, name='gran_set_velocities') result(st)
+            import :: c_ptr, c_int, c_size_t
+            type(c_ptr), value :: sys, x
+            integer(c_size_t), value :: n
+            integer(c_int) :: st
+        end function
+        function c_gran_set_omegas(sys, x, n) bind(c, name='gran_set_omegas') result(st)
+            import :: c_ptr, c_int, c_size_t
+            type(c_ptr), value :: sys, x
+            integer(c_size_t), value :: n
+            integer(c_int) :: st
+        end function
+        function c_gran_step(sys, nsteps) bind(c, name='gran_step') result(st)
+            import :: c_ptr, c_int, c_int64_t
+            type(c_ptr), value :: sys
+            integer(c_int64_t), value :: nsteps
+            integer(c_int) :: st
+        end function
+        function c_gran_current_step(sys) bind(c, name='gran_current_step') result(n)
+            import :: c_ptr, c_int64_t
+            type(c_ptr), value :: sys
+            integer(c_int64_t) :: n
+        end function
+        function c_gran_current_time(sys) bind(c, name='gran_current_time') result(t)
+            import :: c_ptr, c_double
+            type(c_ptr), value :: sys
+            real(c_double) :: t
+        end function
+        function c_gran_get_ids(sys, b, n) bind(c, name='gran_get_ids') result(st)
+            import :: c_ptr, c_int, c_size_t
+            type(c_ptr), value :: sys, b
+            integer(c_size_t), value :: n
+            integer(c_int) :: st
+        end function
+        function c_gran_get_positions(sys, b, n) bind(c, name='gran_get_positions') result(st)
+            import :: c_ptr, c_int, c_size_t
+            type(c_ptr), value :: sys, b
+            integer(c_size_t), value :: n
+            integer(c_int) :: st
+        end function
+        function c_gran_get_images(sys, b, n) bind(c, name='gran_get_images') result(st)
+            import :: c_ptr, c_int, c_size_t
+            type(c_ptr), value :: sys, b
+            integer(c_size_t), value :: n
+            integer(c_int) :: st
+        end function
+        function c_gran_get_velocities(sys, b, n) &
+                bind(c, name='gran_get_velocities') result(st)
+            import :: c_ptr, c_int, c_size_t
+            type(c_ptr), value :: sys, b
+            integer(c_size_t), value :: n
+            integer(c_int) :: st
+        end function
+        function c_gran_get_omegas(sys, b, n) bind(c, name='gran_get_omegas') result(st)
+            import :: c_ptr, c_int, c_size_t
+            type(c_ptr), value :: sys, b
+            integer(c_size_t), value :: n
+            integer(c_int) :: st
+        end function
+        function c_gran_get_forces(sys, b, n) bind(c, name='gran_get_forces') result(st)
+            import :: c_ptr, c_int, c_size_t
+            type(c_ptr), value :: sys, b
+            integer(c_size_t), value :: n
+            integer(c_int) :: st
+        end function
+        function c_gran_get_torques(sys, b, n) bind(c, name='gran_get_torques') result(st)
+            import :: c_ptr, c_int, c_size_t
+            type(c_ptr), value :: sys, b
+            integer(c_size_t), value :: n
+            integer(c_int) :: st
+        end function
+        function c_gran_get_radii(sys, b, n) bind(c, name='gran_get_radii') result(st)
+            import :: c_ptr, c_int, c_size_t
+            type(c_ptr), value :: sys, b
+            integer(c_size_t), value :: n
+            integer(c_int) :: st
+        end function
+        function c_gran_get_masses(sys, b, n) bind(c, name='gran_get_masses') result(st)
+            import :: c_ptr, c_int, c_size_t
+            type(c_ptr), value :: sys, b
+            integer(c_size_t), value :: n
+            integer(c_int) :: st
+        end function
+        function c_gran_get_energy(sys, ket, ker) bind(c, name='gran_get_energy') result(st)
+            import :: c_ptr, c_int, c_double
+            type(c_ptr), value :: sys
+            real(c_double), intent(out) :: ket, ker
+            integer(c_int) :: st
+        end function
+        function c_gran_contact_count(sys) bind(c, name='gran_contact_count') result(n)
+            import :: c_ptr, c_size_t
+            type(c_ptr), value :: sys
+            integer(c_size_t) :: n
+        end function
+        function c_gran_neighbor_count(sys) bind(c, name='gran_neighbor_count') result(n)
+            import :: c_ptr, c_size_t
+            type(c_ptr), value :: sys
+            integer(c_size_t) :: n
+        end function
+    end interface
+
+contains
+
+    ! ---- helpers -------------------------------------------------------------------
+
+    !> Copy a NUL-terminated C string into a Fortran string ('' for NULL).
+    function c2f(p) result(s)
+        type(c_ptr), intent(in) :: p
+        character(len=:), allocatable :: s
+        character(kind=c_char), pointer :: chars(:)
+        integer :: i, n
+        if (.not. c_associated(p)) then
+            s = ''
+            return
+        end if
+        n = int(c_strlen(p))
+        call c_f_pointer(p, chars, [n])
+        allocate (character(len=n) :: s)
+        do i = 1, n
+            s(i:i) = chars(i)
+        end do
+    end function c2f
+
+    !> Report status st of function fname: set stat/errmsg, or error stop.
+    subroutine finish(st, fname, msg, stat, errmsg)
+        integer(c_int), intent(in) :: st
+        character(len=*), intent(in) :: fname, msg
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        if (present(stat)) stat = int(st)
+        if (st == GRAN_OK) return
+        if (present(stat)) then
+            if (present(errmsg)) errmsg = msg
+            return
+        end if
+        write (error_unit, '(a)') 'libgran: '//fname//': '//msg
+        error stop
+    end subroutine finish
+
+    !> Report the status of a C call, taking the message from the library.
+    subroutine check(sys, st, fname, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        integer(c_int), intent(in) :: st
+        character(len=*), intent(in) :: fname
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        if (st == GRAN_OK) then
+            call finish(st, fname, '', stat, errmsg)
+        else
+            call finish(st, fname, c2f(c_gran_last_error(sys%ptr)), stat, errmsg)
+        end if
+    end subroutine check
+
+    !> Checks size(a,1) == 3 for a vector array; returns .false. after reporting.
+    logical function shape_ok(a1, n, expect_n, fname, argname, stat, errmsg)
+        integer, intent(in) :: a1, n, expect_n
+        character(len=*), intent(in) :: fname, argname
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        character(len=32) :: b1, b2
+        shape_ok = .true.
+        if (a1 /= 3) then
+            write (b1, '(i0)') a1
+            call finish(GRAN_ERR_INVALID, fname, argname//' must have shape (3,n), but size('// &
+                argname//',1) is '//trim(b1), stat, errmsg)
+            shape_ok = .false.
+        else if (expect_n >= 0 .and. n /= expect_n) then
+            write (b1, '(i0)') n
+            write (b2, '(i0)') expect_n
+            call finish(GRAN_ERR_INVALID, fname, argname//' has '//trim(b1)// &
+                ' particles but x has '//trim(b2)//'; all arrays must describe the same n', &
+                stat, errmsg)
+            shape_ok = .false.
+        end if
+    end function shape_ok
+
+    !> Reports a wrong number of elements of a small fixed-size argument.
+    logical function len_ok(n, expect, fname, argname, stat, errmsg)
+        integer, intent(in) :: n, expect
+        character(len=*), intent(in) :: fname, argname
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        character(len=32) :: b1, b2
+        len_ok = n == expect
+        if (.not. len_ok) then
+            write (b1, '(i0)') n
+            write (b2, '(i0)') expect
+            call finish(GRAN_ERR_INVALID, fname, argname//' has '//trim(b1)// &
+                ' elements; expected '//trim(b2), stat, errmsg)
+        end if
+    end function len_ok
+
+    ! ---- lifecycle, errors, version ------------------------------------------------
+
+    !> Create an empty system into sys (an existing system in sys is NOT destroyed).
+    subroutine gran_create(sys, stat, errmsg)
+        type(gran_system_t), intent(out) :: sys
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        integer(c_int) :: st
+        st = c_gran_create(sys%ptr)
+        if (st /= GRAN_OK) sys%ptr = c_null_ptr
+        call check(sys, st, 'gran_create', stat, errmsg)
+    end subroutine gran_create
+
+    !> Destroy the system and null the handle; a no-op on a null handle.
+    subroutine gran_destroy(sys)
+        type(gran_system_t), intent(inout) :: sys
+        if (c_associated(sys%ptr)) call c_gran_destroy(sys%ptr)
+        sys%ptr = c_null_ptr
+    end subroutine gran_destroy
+
+    !> Whether sys holds a live system.
+    logical function gran_associated(sys)
+        type(gran_system_t), intent(in) :: sys
+        gran_associated = c_associated(sys%ptr)
+    end function gran_associated
+
+    !> Message of the last failed C call on sys ('' after success).
+    function gran_last_error(sys) result(msg)
+        type(gran_system_t), intent(in) :: sys
+        character(len=:), allocatable :: msg
+        msg = c2f(c_gran_last_error(sys%ptr))
+    end function gran_last_error
+
+    function gran_status_string(status) result(s)
+        integer, intent(in) :: status
+        character(len=:), allocatable :: s
+        s = c2f(c_gran_status_string(int(status, c_int)))
+    end function gran_status_string
+
+    !> "MAJOR.MINOR.PATCH" of the linked library.
+    function gran_version_string() result(s)
+        character(len=:), allocatable :: s
+        s = c2f(c_gran_version_string())
+    end function gran_version_string
+
+    integer function gran_version_number()
+        gran_version_number = int(c_gran_version_number())
+    end function gran_version_number
+
+    ! ---- configuration -------------------------------------------------------------
+
+    !> lo(3), hi(3), periodic(3) logical.
+    subroutine gran_set_box(sys, lo, hi, periodic, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        real(c_double), intent(in) :: lo(:), hi(:)
+        logical, intent(in) :: periodic(:)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        integer(c_int) :: p(3)
+        real(c_double) :: l(3), h(3)
+        if (.not. len_ok(size(lo), 3, 'gran_set_box', 'lo', stat, errmsg)) return
+        if (.not. len_ok(size(hi), 3, 'gran_set_box', 'hi', stat, errmsg)) return
+        if (.not. len_ok(size(periodic), 3, 'gran_set_box', 'periodic', stat, errmsg)) return
+        l = lo
+        h = hi
+        p = merge(1_c_int, 0_c_int, periodic)
+        call check(sys, c_gran_set_box(sys%ptr, l, h, p), 'gran_set_box', stat, errmsg)
+    end subroutine gran_set_box
+
+    subroutine gran_set_timestep(sys, dt, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        real(c_double), intent(in) :: dt
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call check(sys, c_gran_set_timestep(sys%ptr, dt), 'gran_set_timestep', stat, errmsg)
+    end subroutine gran_set_timestep
+
+    !> g(3).
+    subroutine gran_set_gravity(sys, g, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        real(c_double), intent(in) :: g(:)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        real(c_double) :: g3(3)
+        if (.not. len_ok(size(g), 3, 'gran_set_gravity', 'g', stat, errmsg)) return
+        g3 = g
+        call check(sys, c_gran_set_gravity(sys%ptr, g3), 'gran_set_gravity', stat, errmsg)
+    end subroutine gran_set_gravity
+
+    subroutine gran_set_skin(sys, skin, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        real(c_double), intent(in) :: skin
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call check(sys, c_gran_set_skin(sys%ptr, skin), 'gran_set_skin', stat, errmsg)
+    end subroutine gran_set_skin
+
+    subroutine set_pair_style_id(sys, model, kn, gamma_n, xmu, dampflag, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        integer, intent(in) :: model, dampflag
+        real(c_double), intent(in) :: kn, gamma_n, xmu
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call check(sys, c_gran_set_pair_style(sys%ptr, int(model, c_int), kn, gamma_n, xmu, &
+            int(dampflag, c_int)), 'gran_set_pair_style', stat, errmsg)
+    end subroutine set_pair_style_id
+
+    !> As gran_set_pair_style, with the model given by its LAMMPS name.
+    subroutine gran_set_pair_style_name(sys, name, kn, gamma_n, xmu, dampflag, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        character(len=*), intent(in) :: name
+        integer, intent(in) :: dampflag
+        real(c_double), intent(in) :: kn, gamma_n, xmu
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        integer :: model, st
+        call gran_model_from_name(name, model, st)
+        if (st /= GRAN_OK) then
+            call finish(int(st, c_int), 'gran_set_pair_style_name', 'unknown pair style "'// &
+                trim(name)//'"; use e.g. gran/hooke, gran/hooke/history, gran/hertz/history', &
+                stat, errmsg)
+            return
+        end if
+        call set_pair_style_id(sys, model, kn, gamma_n, xmu, dampflag, stat, errmsg)
+    end subroutine gran_set_pair_style_name
+
+    subroutine gran_set_tangential(sys, kt, gamma_t, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        real(c_double), intent(in) :: kt, gamma_t
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call check(sys, c_gran_set_tangential(sys%ptr, kt, gamma_t), 'gran_set_tangential', &
+            stat, errmsg)
+    end subroutine gran_set_tangential
+
+    subroutine gran_set_limit_damping(sys, on, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        logical, intent(in) :: on
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call check(sys, c_gran_set_limit_damping(sys%ptr, merge(1_c_int, 0_c_int, on)), &
+            'gran_set_limit_damping', stat, errmsg)
+    end subroutine gran_set_limit_damping
+
+    !> Model constant from a LAMMPS style name (trailing blanks ignored).
+    subroutine gran_model_from_name(name, model, stat, errmsg)
+        character(len=*), intent(in) :: name
+        integer, intent(out) :: model
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        integer(c_int) :: m, st
+        m = -1
+        st = c_gran_model_from_name(trim(name)//c_null_char, m)
+        model = int(m)
+        if (st /= GRAN_OK) then
+            call finish(st, 'gran_model_from_name', 'unknown model name "'//trim(name)// &
+                '"; accepted: hooke, hooke/history, hertz/history, no_history, history,'// &
+                ' hertzian, each with or without gran/', stat, errmsg)
+        else
+            call finish(st, 'gran_model_from_name', '', stat, errmsg)
+        end if
+    end subroutine gran_model_from_name
+
+    function gran_model_name(model) result(s)
+        integer, intent(in) :: model
+        character(len=:), allocatable :: s
+        s = c2f(c_gran_model_name(int(model, c_int)))
+    end function gran_model_name
+
+    subroutine gran_set_threads(sys, nthreads, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        integer, intent(in) :: nthreads
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call check(sys, c_gran_set_threads(sys%ptr, int(nthreads, c_int)), 'gran_set_threads', &
+            stat, errmsg)
+    end subroutine gran_set_threads
+
+    ! ---- particles -----------------------------------------------------------------
+
+    !> Add n = size(x,2) spheres: x(3,n), radius(n), density(n); optional v(3,n),
+    !> omega(3,n) (zero when absent) and ids(n) receiving the new ids. All-or-nothing.
+    subroutine gran_add_particles(sys, x, radius, density, v, omega, ids, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        real(c_double), intent(in), target, contiguous :: x(:, :), radius(:), density(:)
+        real(c_double), intent(in), target, contiguous, optional :: v(:, :), omega(:, :)
+        integer(c_int64_t), intent(out), target, contiguous, optional :: ids(:)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        character(len=*), parameter :: fn = 'gran_add_particles'
+        type(c_ptr) :: pv, pw, pid
+        integer :: n
+        n = size(x, 2)
+        if (.not. shape_ok(size(x, 1), n, -1, fn, 'x', stat, errmsg)) return
+        if (.not. shape_ok(3, size(radius), n, fn, 'radius', stat, errmsg)) return
+        if (.not. shape_ok(3, size(density), n, fn, 'density', stat, errmsg)) return
+        pv = c_null_ptr
+        pw = c_null_ptr
+        pid = c_null_ptr
+        if (present(v)) then
+            if (.not. shape_ok(size(v, 1), size(v, 2), n, fn, 'v', stat, errmsg)) return
+            if (n > 0) pv = c_loc(v)
+        end if
+        if (present(omega)) then
+            if (.not. shape_ok(size(omega, 1), size(omega, 2), n, fn, 'omega', stat, errmsg)) return
+            if (n > 0) pw = c_loc(omega)
+        end if
+        if (present(ids)) then
+            if (.not. shape_ok(3, size(ids), n, fn, 'ids', stat, errmsg)) return
+            if (n > 0) pid = c_loc(ids)
+        end if
+        if (n == 0) then
+            ! nothing to add; still let the library check the handle and state
+            call check(sys, c_gran_add_particles(sys%ptr, 0_c_size_t, c_null_ptr, c_null_ptr, &
+                c_null_ptr, c_null_ptr, c_null_ptr, c_null_ptr), fn, stat, errmsg)
+            return
+        end if
+        call check(sys, c_gran_add_particles(sys%ptr, int(n, c_size_t), c_loc(x), pv, pw, &
+            c_loc(radius), c_loc(density), pid), fn, stat, errmsg)
+    end subroutine gran_add_particles
+
+    subroutine gran_set_frozen(sys, id, frozen, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        integer(c_int64_t), intent(in) :: id
+        logical, intent(in) :: frozen
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call check(sys, c_gran_set_frozen(sys%ptr, id, merge(1_c_int, 0_c_int, frozen)), &
+            'gran_set_frozen', stat, errmsg)
+    end subroutine gran_set_frozen
+
+    subroutine gran_get_frozen(sys, id, frozen, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        integer(c_int64_t), intent(in) :: id
+        logical, intent(out) :: frozen
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        integer(c_int) :: f
+        f = 0
+        call check(sys, c_gran_get_frozen(sys%ptr, id, f), 'gran_get_frozen', stat, errmsg)
+        frozen = f /= 0
+    end subroutine gran_get_frozen
+
+    !> Number of particles (0 for a null handle).
+    function gran_count(sys) result(n)
+        type(gran_system_t), intent(in) :: sys
+        integer(c_int64_t) :: n
+        n = int(c_gran_count(sys%ptr), c_int64_t)
+    end function gran_count
+
+    !> x(3, gran_count(sys)), unwrapped positions allowed on periodic axes.
+    subroutine gran_set_positions(sys, x, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        real(c_double), intent(in), target, contiguous :: x(:, :)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        real(c_double), target :: dummy(3)
+        if (.not. shape_ok(size(x, 1), 0, -1, 'gran_set_positions', 'x', stat, errmsg)) return
+        if (size(x) == 0) then
+            call check(sys, c_gran_set_positions(sys%ptr, c_loc(dummy), 0_c_size_t), &
+                'gran_set_positions', stat, errmsg)
+        else
+            call check(sys, c_gran_set_positions(sys%ptr, c_loc(x), int(size(x, 2), c_size_t)), &
+                'gran_set_positions', stat, errmsg)
+        end if
+    end subroutine gran_set_positions
+
+    subroutine gran_set_velocities(sys, v, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        real(c_double), intent(in), target, contiguous :: v(:, :)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        real(c_double), target :: dummy(3)
+        if (.not. shape_ok(size(v, 1), 0, -1, 'gran_set_velocities', 'v', stat, errmsg)) return
+        if (size(v) == 0) then
+            call check(sys, c_gran_set_velocities(sys%ptr, c_loc(dummy), 0_c_size_t), &
+                'gran_set_velocities', stat, errmsg)
+        else
+            call check(sys, c_gran_set_velocities(sys%ptr, c_loc(v), int(size(v, 2), c_size_t)), &
+                'gran_set_velocities', stat, errmsg)
+        end if
+    end subroutine gran_set_velocities
+
+    subroutine gran_set_omegas(sys, omega, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        real(c_double), intent(in), target, contiguous :: omega(:, :)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        real(c_double), target :: dummy(3)
+        if (.not. shape_ok(size(omega, 1), 0, -1, 'gran_set_omegas', 'omega', stat, errmsg)) return
+        if (size(omega) == 0) then
+            call check(sys, c_gran_set_omegas(sys%ptr, c_loc(dummy), 0_c_size_t), &
+                'gran_set_omegas', stat, errmsg)
+        else
+            call check(sys, c_gran_set_omegas(sys%ptr, c_loc(omega), &
+                int(size(omega, 2), c_size_t)), 'gran_set_omegas', stat, errmsg)
+        end if
+    end subroutine gran_set_omegas
+
+    ! ---- running -------------------------------------------------------------------
+
+    subroutine step_i64(sys, nsteps, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        integer(c_int64_t), intent(in) :: nsteps
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call check(sys, c_gran_step(sys%ptr, nsteps), 'gran_step', stat, errmsg)
+    end subroutine step_i64
+
+    subroutine step_i32(sys, nsteps, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        integer(c_int32_t), intent(in) :: nsteps
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call check(sys, c_gran_step(sys%ptr, int(nsteps, c_int64_t)), 'gran_step', stat, errmsg)
+    end subroutine step_i32
+
+    function gran_current_step(sys) result(n)
+        type(gran_system_t), intent(in) :: sys
+        integer(c_int64_t) :: n
+        n = c_gran_current_step(sys%ptr)
+    end function gran_current_step
+
+    function gran_current_time(sys) result(t)
+        type(gran_system_t), intent(in) :: sys
+        real(c_double) :: t
+        t = c_gran_current_time(sys%ptr)
+    end function gran_current_time
+
+    ! ---- reading state -------------------------------------------------------------
+
+    subroutine gran_get_ids(sys, ids, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        integer(c_int64_t), intent(out), target, contiguous :: ids(:)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        integer(c_int64_t), target :: dummy(1)
+        if (size(ids) == 0) then
+            call check(sys, c_gran_get_ids(sys%ptr, c_loc(dummy), 0_c_size_t), 'gran_get_ids', &
+                stat, errmsg)
+        else
+            call check(sys, c_gran_get_ids(sys%ptr, c_loc(ids), int(size(ids), c_size_t)), &
+                'gran_get_ids', stat, errmsg)
+        end if
+    end subroutine gran_get_ids
+
+    subroutine gran_get_images(sys, image, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        integer(c_int32_t), intent(out), target, contiguous :: image(:, :)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        integer(c_int32_t), target :: dummy(3)
+        if (.not. shape_ok(size(image, 1), 0, -1, 'gran_get_images', 'image', stat, errmsg)) return
+        if (size(image) == 0) then
+            call check(sys, c_gran_get_images(sys%ptr, c_loc(dummy), 0_c_size_t), &
+                'gran_get_images', stat, errmsg)
+        else
+            call check(sys, c_gran_get_images(sys%ptr, c_loc(image), &
+                int(size(image, 2), c_size_t)), 'gran_get_images', stat, errmsg)
+        end if
+    end subroutine gran_get_images
+
+    !> Shared body of the (3,n) double getters; which selects the C function.
+    subroutine get_vec(sys, which, fn, arg, a, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        integer, intent(in) :: which
+        character(len=*), intent(in) :: fn, arg
+        real(c_double), intent(inout), target, contiguous :: a(:, :)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        real(c_double), target :: dummy(3)
+        type(c_ptr) :: p
+        integer(c_size_t) :: n
+        integer(c_int) :: st
+        if (.not. shape_ok(size(a, 1), 0, -1, fn, arg, stat, errmsg)) return
+        if (size(a) == 0) then
+            p = c_loc(dummy)
+            n = 0
+        else
+            p = c_loc(a)
+            n = int(size(a, 2), c_size_t)
+        end if
+        select case (which)
+        case (1)
+            st = c_gran_get_positions(sys%ptr, p, n)
+        case (2)
+            st = c_gran_get_velocities(sys%ptr, p, n)
+        case (3)
+            st = c_gran_get_omegas(sys%ptr, p, n)
+        case (4)
+            st = c_gran_get_forces(sys%ptr, p, n)
+        case default
+            st = c_gran_get_torques(sys%ptr, p, n)
+        end select
+        call check(sys, st, fn, stat, errmsg)
+    end subroutine get_vec
+
+    !> Shared body of the (n) double getters.
+    subroutine get_scalar(sys, which, fn, a, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        integer, intent(in) :: which
+        character(len=*), intent(in) :: fn
+        real(c_double), intent(inout), target, contiguous :: a(:)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        real(c_double), target :: dummy(1)
+        type(c_ptr) :: p
+        integer(c_size_t) :: n
+        integer(c_int) :: st
+        if (size(a) == 0) then
+            p = c_loc(dummy)
+            n = 0
+        else
+            p = c_loc(a)
+            n = int(size(a), c_size_t)
+        end if
+        if (which == 1) then
+            st = c_gran_get_radii(sys%ptr, p, n)
+        else
+            st = c_gran_get_masses(sys%ptr, p, n)
+        end if
+        call check(sys, st, fn, stat, errmsg)
+    end subroutine get_scalar
+
+    !> x(3, >= gran_count(sys)), wrapped into the box on periodic axes.
+    subroutine gran_get_positions(sys, x, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        real(c_double), intent(inout), contiguous :: x(:, :)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call get_vec(sys, 1, 'gran_get_positions', 'x', x, stat, errmsg)
+    end subroutine gran_get_positions
+
+    subroutine gran_get_velocities(sys, v, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        real(c_double), intent(inout), contiguous :: v(:, :)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call get_vec(sys, 2, 'gran_get_velocities', 'v', v, stat, errmsg)
+    end subroutine gran_get_velocities
+
+    subroutine gran_get_omegas(sys, omega, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        real(c_double), intent(inout), contiguous :: omega(:, :)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call get_vec(sys, 3, 'gran_get_omegas', 'omega', omega, stat, errmsg)
+    end subroutine gran_get_omegas
+
+    subroutine gran_get_forces(sys, f, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        real(c_double), intent(inout), contiguous :: f(:, :)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call get_vec(sys, 4, 'gran_get_forces', 'f', f, stat, errmsg)
+    end subroutine gran_get_forces
+
+    subroutine gran_get_torques(sys, t, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        real(c_double), intent(inout), contiguous :: t(:, :)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call get_vec(sys, 5, 'gran_get_torques', 't', t, stat, errmsg)
+    end subroutine gran_get_torques
+
+    subroutine gran_get_radii(sys, r, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        real(c_double), intent(inout), contiguous :: r(:)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call get_scalar(sys, 1, 'gran_get_radii', r, stat, errmsg)
+    end subroutine gran_get_radii
+
+    subroutine gran_get_masses(sys, m, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        real(c_double), intent(inout), contiguous :: m(:)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call get_scalar(sys, 2, 'gran_get_masses', m, stat, errmsg)
+    end subroutine gran_get_masses
+
+    subroutine gran_get_energy(sys, ke_translational, ke_rotational, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        real(c_double), intent(out) :: ke_translational, ke_rotational
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        ke_translational = 0
+        ke_rotational = 0
+        call check(sys, c_gran_get_energy(sys%ptr, ke_translational, ke_rotational), &
+            'gran_get_energy', stat, errmsg)
+    end subroutine gran_get_energy
+
+    function gran_contact_count(sys) result(n)
+        type(gran_system_t), intent(in) :: sys
+        integer(c_int64_t) :: n
+        n = int(c_gran_contact_count(sys%ptr), c_int64_t)
+    end function gran_contact_count
+
+    function gran_neighbor_count(sys) result(n)
+        type(gran_system_t), intent(in) :: sys
+        integer(c_int64_t) :: n
+        n = int(c_gran_neighbor_count(sys%ptr), c_int64_t)
+    end function gran_neighbor_count
+
+end module gran

@@ -1,0 +1,287 @@
+! pour.f90: the Fortran twin of examples/c/pour.c. Pour 2880 grains onto a frozen rough
+! bed of 900 spheres and let them settle; the same system, random numbers, particle order,
+! parameters and steps as the C example, so the final state matches it bit for bit.
+!
+!   make -f Makefile -f bindings/fortran/Makefile.inc fortran-demo
+!   build/examples/pour_fortran [FILE]
+!
+! With FILE, the final state is written there: one line per particle in id order,
+! "x y z vx vy vz", each formatted as C's "%.17g", separated by one space.
+! Reduced units: grain diameter about 1, density 1, gravity 1.
+program pour
+    use, intrinsic :: iso_c_binding
+    use gran
+    implicit none
+
+    integer, parameter :: dp = c_double, i8 = c_int64_t
+    real(dp), parameter :: pi = 3.14159265358979323846_dp
+    integer, parameter :: BED = 30, SIDE = 24, LAYERS = 5, ROWS = 20
+    integer, parameter :: NBED = BED * BED, NGRAIN = SIDE * SIDE * LAYERS
+    integer, parameter :: NTOTAL = NBED + NGRAIN
+    ! contact law (LAMMPS: pair_style gran/hooke/history 2000 NULL 50 NULL 0.5 1)
+    real(dp), parameter :: kn = 2000, gamma_n = 50, xmu = 0.5_dp
+    integer, parameter :: dampflag = 1
+    real(dp), parameter :: dt = 5e-4_dp, t_end = 16, skin = 0.1_dp, L = 30
+    real(dp), parameter :: spacing = L / SIDE, z0 = 1.5_dp
+    ! splitmix64 constants, assembled from 32-bit halves (Fortran has no unsigned type)
+    integer(i8), parameter :: M16 = int(z'FFFF', i8), M32 = int(z'FFFFFFFF', i8)
+    integer(i8), parameter :: GOLDEN = ior(ishft(int(z'9E3779B9', i8), 32), int(z'7F4A7C15', i8))
+    integer(i8), parameter :: MIX1 = ior(ishft(int(z'BF58476D', i8), 32), int(z'1CE4E5B9', i8))
+    integer(i8), parameter :: MIX2 = ior(ishft(int(z'94D049BB', i8), 32), int(z'133111EB', i8))
+
+    type(gran_system_t) :: sys
+    real(dp), allocatable :: x(:, :), v(:, :), radius(:), density(:)
+    integer(i8), allocatable :: ids(:)
+    integer(i8) :: rng, chunk, t0, t1, rate
+    real(dp) :: meff, t_c, ke, ke_peak, busy, wall, ke_trans, ke_rot, ztop
+    integer :: i, j, k, a, n, b, row, g, u
+    character(len=256) :: fname, buf
+
+    meff = 0.5_dp * (4.0_dp / 3.0_dp * pi * 0.45_dp * 0.45_dp * 0.45_dp)
+    t_c = pi / sqrt(kn / meff - 0.25_dp * gamma_n * gamma_n)
+    chunk = int(t_end / dt + 0.5_dp, i8) / ROWS
+
+    allocate (x(3, NTOTAL), v(3, NTOTAL), radius(NTOTAL), density(NTOTAL), ids(NTOTAL))
+    rng = 2024
+    n = 0
+    ! the bed: a jittered square lattice of spheres around z = 0
+    do i = 0, BED - 1
+        do j = 0, BED - 1
+            n = n + 1
+            x(1, n) = (i + 0.5_dp) * (L / BED) + uniform(rng, -0.1_dp, 0.1_dp)
+            x(2, n) = (j + 0.5_dp) * (L / BED) + uniform(rng, -0.1_dp, 0.1_dp)
+            x(3, n) = uniform(rng, -0.15_dp, 0.15_dp)
+            v(:, n) = 0
+            radius(n) = 0.5_dp
+            density(n) = 1
+        end do
+    end do
+    ! the grains: radius 0.45-0.55, on a loose lattice above the bed, small velocities
+    do k = 0, LAYERS - 1
+        do i = 0, SIDE - 1
+            do j = 0, SIDE - 1
+                n = n + 1
+                x(1, n) = (i + 0.5_dp) * spacing
+                x(2, n) = (j + 0.5_dp) * spacing
+                x(3, n) = z0 + k * spacing
+                do a = 1, 3
+                    v(a, n) = uniform(rng, -0.1_dp, 0.1_dp)
+                end do
+                radius(n) = uniform(rng, 0.45_dp, 0.55_dp)
+                density(n) = 1
+            end do
+        end do
+    end do
+
+    ! without stat, any failure stops with "libgran: <function>: <message>"
+    call gran_create(sys)
+    call gran_set_box(sys, [0.0_dp, 0.0_dp, -1.0_dp], [L, L, z0 + LAYERS * spacing + 1.0_dp], &
+        [.true., .true., .false.])
+    call gran_set_timestep(sys, dt)
+    call gran_set_skin(sys, skin)
+    call gran_set_gravity(sys, [0.0_dp, 0.0_dp, -1.0_dp])
+    call gran_set_pair_style(sys, GRAN_HOOKE_HISTORY, kn, gamma_n, xmu, dampflag)
+    call gran_add_particles(sys, x, radius, density, v=v, ids=ids)
+    do b = 1, NBED
+        call gran_set_frozen(sys, ids(b), .true.)
+    end do
+
+    write (*, '(a)') 'libgran '//gran_version_string()//', '// &
+        gran_model_name(GRAN_HOOKE_HISTORY)//': '//itoa(int(NGRAIN, i8))// &
+        ' grains poured onto '//itoa(int(NBED, i8))//' frozen bed spheres'
+    write (buf, '(f0.0)') t_c / dt
+    write (*, '(a)') 'dt = '//cfmt_g(dt, 6)//' = t_c/'//buf(1:len_trim(buf) - 1)// &
+        ' (shortest contact time t_c = '//cfmt_g(t_c, 3)//'), '//itoa(ROWS * chunk)//' steps'
+    write (*, '(a)') 'particle-steps/s counts all '//itoa(int(NTOTAL, i8))// &
+        ' particles, frozen ones included'
+    write (*, '(a)') ''
+    write (*, '(a)') rj('step', 8)//' '//rj('time', 8)//' '//rj('kinetic energy', 15)//' '// &
+        rj('contacts', 9)//' '//rj('particle-steps/s', 17)
+
+    ke = 0
+    ke_peak = 0
+    busy = 0
+    do row = 1, ROWS
+        call system_clock(t0, rate)
+        call gran_step(sys, chunk)
+        call system_clock(t1)
+        wall = real(t1 - t0, dp) / real(rate, dp)
+        busy = busy + wall
+        call gran_get_energy(sys, ke_trans, ke_rot)
+        ke = ke_trans + ke_rot
+        if (ke > ke_peak) ke_peak = ke
+        write (buf, '(f8.2)') gran_current_time(sys)
+        write (*, '(a)') rj(itoa(gran_current_step(sys)), 8)//' '//buf(1:8)//' '// &
+            rj(cfmt_g(ke, 6), 15)//' '//rj(itoa(gran_contact_count(sys)), 9)//' '// &
+            rj(cfmt_g(NTOTAL * real(chunk, dp) / wall, 3), 17)
+    end do
+
+    ! read the positions back: the height of the settled pile
+    call gran_get_positions(sys, x)
+    call gran_get_velocities(sys, v)
+    ztop = 0
+    do g = NBED + 1, NTOTAL
+        if (x(3, g) + radius(g) > ztop) ztop = x(3, g) + radius(g)
+    end do
+    write (buf, '(f0.2)') ztop
+    write (*, '(a)') ''
+    write (*, '(a)') 'settled: kinetic energy '//cfmt_g(ke, 3)//' ('//cfmt_e(ke / ke_peak, 1)// &
+        ' of its peak), '//itoa(gran_contact_count(sys))//' contacts, pile height '// &
+        trim(buf)//', '//cfmt_g(NTOTAL * real(ROWS * chunk, dp) / busy, 3)//' particle-steps/s'
+
+    if (command_argument_count() >= 1) then
+        call get_command_argument(1, fname)
+        open (newunit=u, file=trim(fname), status='replace', action='write')
+        do g = 1, NTOTAL
+            write (u, '(a)') cfmt_g(x(1, g), 17)//' '//cfmt_g(x(2, g), 17)//' '// &
+                cfmt_g(x(3, g), 17)//' '//cfmt_g(v(1, g), 17)//' '//cfmt_g(v(2, g), 17)//' '// &
+                cfmt_g(v(3, g), 17)
+        end do
+        close (u)
+    end if
+    call gran_destroy(sys)
+
+contains
+
+    ! ---- splitmix64 with unsigned 64-bit semantics on signed integers ------------------
+    ! Only bit operations and products below 2^48 are used, so nothing overflows.
+
+    pure function add64(p, q) result(s) ! p + q mod 2^64
+        integer(i8), intent(in) :: p, q
+        integer(i8) :: s, lo, hi
+        lo = iand(p, M32) + iand(q, M32)
+        hi = ishft(p, -32) + ishft(q, -32) + ishft(lo, -32)
+        s = ior(ishft(iand(hi, M32), 32), iand(lo, M32))
+    end function add64
+
+    pure function mulmod32(p, q) result(s) ! p * q mod 2^32, for p, q < 2^32
+        integer(i8), intent(in) :: p, q
+        integer(i8) :: s
+        s = iand(iand(p, M16) * q + ishft(iand(ishft(p, -16) * q, M16), 16), M32)
+    end function mulmod32
+
+    pure function mul64(p, q) result(s) ! p * q mod 2^64
+        integer(i8), intent(in) :: p, q
+        integer(i8) :: s, p0, p1, q0, q1, lo
+        p0 = iand(p, M32)
+        p1 = ishft(p, -32)
+        q0 = iand(q, M32)
+        q1 = ishft(q, -32)
+        lo = add64(iand(p0, M16) * q0, ishft(ishft(p0, -16) * q0, 16)) ! full p0 * q0
+        s = add64(lo, ishft(iand(mulmod32(p0, q1) + mulmod32(p1, q0), M32), 32))
+    end function mul64
+
+    function uniform(state, lo, hi) result(r)
+        integer(i8), intent(inout) :: state
+        real(dp), intent(in) :: lo, hi
+        real(dp) :: r
+        integer(i8) :: z
+        state = add64(state, GOLDEN)
+        z = state
+        z = mul64(ieor(z, ishft(z, -30)), MIX1)
+        z = mul64(ieor(z, ishft(z, -27)), MIX2)
+        z = ieor(z, ishft(z, -31))
+        r = lo + (((hi - lo) * real(ishft(z, -11), dp)) / 9007199254740992.0_dp) ! [0,1) * 2^53
+    end function uniform
+
+    ! ---- C-style number formatting ----------------------------------------------------
+
+    function itoa(m) result(s)
+        integer(i8), intent(in) :: m
+        character(len=:), allocatable :: s
+        character(len=24) :: t
+        write (t, '(i0)') m
+        s = trim(t)
+    end function itoa
+
+    function rj(s, w) result(r) ! right-justify s in width w, like printf("%*s")
+        character(len=*), intent(in) :: s
+        integer, intent(in) :: w
+        character(len=:), allocatable :: r
+        if (len(s) >= w) then
+            r = s
+        else
+            r = repeat(' ', w - len(s))//s
+        end if
+    end function rj
+
+    !> x rounded to p significant digits: digits (p characters), decimal exponent, sign.
+    subroutine sig_digits(y, p, digits, ex, neg)
+        real(dp), intent(in) :: y
+        integer, intent(in) :: p
+        character(len=:), allocatable, intent(out) :: digits
+        integer, intent(out) :: ex
+        logical, intent(out) :: neg
+        character(len=64) :: t, f
+        integer :: ie, id
+        write (f, '(a,i0,a,i0,a)') '(es', p + 10, '.', p - 1, 'e4)'
+        write (t, f) y
+        t = adjustl(t)
+        neg = t(1:1) == '-'
+        if (neg) t = t(2:)
+        ie = index(t, 'E')
+        id = index(t, '.')
+        if (id > 0) then
+            digits = t(1:id - 1)//t(id + 1:ie - 1)
+        else
+            digits = t(1:ie - 1)
+        end if
+        read (t(ie + 1:), *) ex
+    end subroutine sig_digits
+
+    function exp_part(ex) result(s) ! "e+05", "e-123", like C
+        integer, intent(in) :: ex
+        character(len=:), allocatable :: s
+        character(len=8) :: t
+        write (t, '(i2.2)') abs(ex)
+        if (abs(ex) >= 100) write (t, '(i0)') abs(ex)
+        s = 'e'//merge('-', '+', ex < 0)//trim(t)
+    end function exp_part
+
+    function strip_zeros(s) result(r) ! drop trailing zeros after '.', then a bare '.'
+        character(len=*), intent(in) :: s
+        character(len=:), allocatable :: r
+        integer :: e
+        r = s
+        if (index(r, '.') == 0) return
+        e = len(r)
+        do while (r(e:e) == '0')
+            e = e - 1
+        end do
+        if (r(e:e) == '.') e = e - 1
+        r = r(1:e)
+    end function strip_zeros
+
+    !> C's printf("%.<p>e", y).
+    function cfmt_e(y, p) result(s)
+        real(dp), intent(in) :: y
+        integer, intent(in) :: p
+        character(len=:), allocatable :: s, d
+        integer :: ex
+        logical :: neg
+        call sig_digits(y, p + 1, d, ex, neg)
+        s = d(1:1)
+        if (p > 0) s = s//'.'//d(2:)
+        s = merge('-', ' ', neg)//s//exp_part(ex)
+        s = trim(adjustl(s))
+    end function cfmt_e
+
+    !> C's printf("%.<p>g", y) for finite y.
+    function cfmt_g(y, p) result(s)
+        real(dp), intent(in) :: y
+        integer, intent(in) :: p
+        character(len=:), allocatable :: s, d
+        integer :: ex
+        logical :: neg
+        call sig_digits(y, p, d, ex, neg)
+        if (ex < -4 .or. ex >= p) then
+            s = strip_zeros(d(1:1)//'.'//d(2:))//exp_part(ex)
+        else if (ex >= 0) then
+            s = strip_zeros(d(1:ex + 1)//'.'//d(ex + 2:))
+        else
+            s = strip_zeros('0.'//repeat('0', -ex - 1)//d)
+        end if
+        if (neg) s = '-'//s
+    end function cfmt_g
+
+end program pour
