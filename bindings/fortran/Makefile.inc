@@ -26,11 +26,14 @@ F_RPATH := -Wl,-rpath,$(CURDIR)/lib
 F_LINK := $(F_LIB) -Llib -lgran $(F_RPATH)
 F_TESTS := build/tests/fortran/test_gran build/tests/fortran/test_legacy
 
-.PHONY: fortran fortran-check fortran-memcheck fortran-demo
+.PHONY: fortran fortran-check fortran-memcheck fortran-demo deps-fortran
+
+deps-fortran:
+	@sh tools/ensure-packages.sh gfortran
 
 fortran: $(F_LIB) $(F_MOD)
 
-$(F_OBJ): bindings/fortran/gran.f90
+$(F_OBJ): bindings/fortran/gran.f90 | deps-fortran
 	@mkdir -p $(F_DIR)
 	$(FC) $(FFLAGS) $(F_STRICT) -fPIC -J $(F_DIR) -c $< -o $@
 
