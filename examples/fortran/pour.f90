@@ -35,7 +35,7 @@ program pour
     integer(i8) :: rng, chunk, t0, t1, rate
     real(dp) :: meff, t_c, ke, ke_peak, busy, wall, ke_trans, ke_rot, ztop
     integer :: i, j, k, a, n, b, row, g, u
-    character(len=256) :: fname, buf
+    character(len=256) :: fname
 
     meff = 0.5_dp * (4.0_dp / 3.0_dp * pi * 0.45_dp * 0.45_dp * 0.45_dp)
     t_c = pi / sqrt(kn / meff - 0.25_dp * gamma_n * gamma_n)
@@ -86,17 +86,13 @@ program pour
         call gran_set_frozen(sys, ids(b), .true.)
     end do
 
-    write (*, '(a)') 'libgran '//gran_version_string()//', '// &
-        gran_model_name(GRAN_HOOKE_HISTORY)//': '//itoa(int(NGRAIN, i8))// &
-        ' grains poured onto '//itoa(int(NBED, i8))//' frozen bed spheres'
-    write (buf, '(f0.0)') t_c / dt
-    write (*, '(a)') 'dt = '//cfmt_g(dt, 6)//' = t_c/'//buf(1:len_trim(buf) - 1)// &
-        ' (shortest contact time t_c = '//cfmt_g(t_c, 3)//'), '//itoa(ROWS * chunk)//' steps'
-    write (*, '(a)') 'particle-steps/s counts all '//itoa(int(NTOTAL, i8))// &
-        ' particles, frozen ones included'
-    write (*, '(a)') ''
-    write (*, '(a)') rj('step', 8)//' '//rj('time', 8)//' '//rj('kinetic energy', 15)//' '// &
-        rj('contacts', 9)//' '//rj('particle-steps/s', 17)
+    write (*, '(3a,i0,a,i0,a)') 'libgran ', gran_version_string(), ', gran/hooke/history: ', &
+        NGRAIN, ' grains poured onto ', NBED, ' frozen bed spheres'
+    write (*, '(a,es9.3,a,i0,a,es9.3,a,i0,a)') 'dt = ', dt, ' = t_c/', nint(t_c / dt), &
+        ' (shortest contact time t_c = ', t_c, '), ', ROWS * chunk, ' steps'
+    write (*, '(a,i0,a)') 'particle-steps/s counts all ', NTOTAL, ' particles, frozen ones included'
+    write (*, '(/,a8,1x,a8,1x,a15,1x,a9,1x,a17)') 'step', 'time', 'kinetic energy', 'contacts', &
+        'particle-steps/s'
 
     ke = 0
     ke_peak = 0
@@ -110,10 +106,8 @@ program pour
         call gran_get_energy(sys, ke_trans, ke_rot)
         ke = ke_trans + ke_rot
         if (ke > ke_peak) ke_peak = ke
-        write (buf, '(f8.2)') gran_current_time(sys)
-        write (*, '(a)') rj(itoa(gran_current_step(sys)), 8)//' '//buf(1:8)//' '// &
-            rj(cfmt_g(ke, 6), 15)//' '//rj(itoa(gran_contact_count(sys)), 9)//' '// &
-            rj(cfmt_g(NTOTAL * real(chunk, dp) / wall, 3), 17)
+        write (*, '(i8,1x,f8.2,1x,es15.6,1x,i9,1x,es17.3)') gran_current_step(sys), &
+            gran_current_time(sys), ke, gran_contact_count(sys), NTOTAL * real(chunk, dp) / wall
     end do
 
     ! read the positions back: the height of the settled pile
@@ -123,19 +117,15 @@ program pour
     do g = NBED + 1, NTOTAL
         if (x(3, g) + radius(g) > ztop) ztop = x(3, g) + radius(g)
     end do
-    write (buf, '(f0.2)') ztop
-    write (*, '(a)') ''
-    write (*, '(a)') 'settled: kinetic energy '//cfmt_g(ke, 3)//' ('//cfmt_e(ke / ke_peak, 1)// &
-        ' of its peak), '//itoa(gran_contact_count(sys))//' contacts, pile height '// &
-        trim(buf)//', '//cfmt_g(NTOTAL * real(ROWS * chunk, dp) / busy, 3)//' particle-steps/s'
+    write (*, '(/,a,es9.3,a,es8.1,a,i0,a,f0.2,a,es9.3,a)') 'settled: kinetic energy ', ke, &
+        ' (', ke / ke_peak, ' of its peak), ', gran_contact_count(sys), ' contacts, pile height ', &
+        ztop, ', ', NTOTAL * real(ROWS * chunk, dp) / busy, ' particle-steps/s'
 
     if (command_argument_count() >= 1) then
         call get_command_argument(1, fname)
         open (newunit=u, file=trim(fname), status='replace', action='write')
         do g = 1, NTOTAL
-            write (u, '(a)') cfmt_g(x(1, g), 17)//' '//cfmt_g(x(2, g), 17)//' '// &
-                cfmt_g(x(3, g), 17)//' '//cfmt_g(v(1, g), 17)//' '//cfmt_g(v(2, g), 17)//' '// &
-                cfmt_g(v(3, g), 17)
+            write (u, '(6es25.16e3)') x(:, g), v(:, g) ! 17 significant digits round-trip
         end do
         close (u)
     end if
@@ -183,105 +173,5 @@ contains
         z = ieor(z, ishft(z, -31))
         r = lo + (((hi - lo) * real(ishft(z, -11), dp)) / 9007199254740992.0_dp) ! [0,1) * 2^53
     end function uniform
-
-    ! ---- C-style number formatting ----------------------------------------------------
-
-    function itoa(m) result(s)
-        integer(i8), intent(in) :: m
-        character(len=:), allocatable :: s
-        character(len=24) :: t
-        write (t, '(i0)') m
-        s = trim(t)
-    end function itoa
-
-    function rj(s, w) result(r) ! right-justify s in width w, like printf("%*s")
-        character(len=*), intent(in) :: s
-        integer, intent(in) :: w
-        character(len=:), allocatable :: r
-        if (len(s) >= w) then
-            r = s
-        else
-            r = repeat(' ', w - len(s))//s
-        end if
-    end function rj
-
-    !> x rounded to p significant digits: digits (p characters), decimal exponent, sign.
-    subroutine sig_digits(y, p, digits, ex, neg)
-        real(dp), intent(in) :: y
-        integer, intent(in) :: p
-        character(len=:), allocatable, intent(out) :: digits
-        integer, intent(out) :: ex
-        logical, intent(out) :: neg
-        character(len=64) :: t, f
-        integer :: ie, id
-        write (f, '(a,i0,a,i0,a)') '(es', p + 10, '.', p - 1, 'e4)'
-        write (t, f) y
-        t = adjustl(t)
-        neg = t(1:1) == '-'
-        if (neg) t = t(2:)
-        ie = index(t, 'E')
-        id = index(t, '.')
-        if (id > 0) then
-            digits = t(1:id - 1)//t(id + 1:ie - 1)
-        else
-            digits = t(1:ie - 1)
-        end if
-        read (t(ie + 1:), *) ex
-    end subroutine sig_digits
-
-    function exp_part(ex) result(s) ! "e+05", "e-123", like C
-        integer, intent(in) :: ex
-        character(len=:), allocatable :: s
-        character(len=8) :: t
-        write (t, '(i2.2)') abs(ex)
-        if (abs(ex) >= 100) write (t, '(i0)') abs(ex)
-        s = 'e'//merge('-', '+', ex < 0)//trim(t)
-    end function exp_part
-
-    function strip_zeros(s) result(r) ! drop trailing zeros after '.', then a bare '.'
-        character(len=*), intent(in) :: s
-        character(len=:), allocatable :: r
-        integer :: e
-        r = s
-        if (index(r, '.') == 0) return
-        e = len(r)
-        do while (r(e:e) == '0')
-            e = e - 1
-        end do
-        if (r(e:e) == '.') e = e - 1
-        r = r(1:e)
-    end function strip_zeros
-
-    !> C's printf("%.<p>e", y).
-    function cfmt_e(y, p) result(s)
-        real(dp), intent(in) :: y
-        integer, intent(in) :: p
-        character(len=:), allocatable :: s, d
-        integer :: ex
-        logical :: neg
-        call sig_digits(y, p + 1, d, ex, neg)
-        s = d(1:1)
-        if (p > 0) s = s//'.'//d(2:)
-        s = merge('-', ' ', neg)//s//exp_part(ex)
-        s = trim(adjustl(s))
-    end function cfmt_e
-
-    !> C's printf("%.<p>g", y) for finite y.
-    function cfmt_g(y, p) result(s)
-        real(dp), intent(in) :: y
-        integer, intent(in) :: p
-        character(len=:), allocatable :: s, d
-        integer :: ex
-        logical :: neg
-        call sig_digits(y, p, d, ex, neg)
-        if (ex < -4 .or. ex >= p) then
-            s = strip_zeros(d(1:1)//'.'//d(2:))//exp_part(ex)
-        else if (ex >= 0) then
-            s = strip_zeros(d(1:ex + 1)//'.'//d(ex + 2:))
-        else
-            s = strip_zeros('0.'//repeat('0', -ex - 1)//d)
-        end if
-        if (neg) s = '-'//s
-    end function cfmt_g
 
 end program pour
