@@ -7,6 +7,8 @@
 
 namespace gran {
 
+inline const char *axis_name(int axis) { return axis == 0 ? "x" : axis == 1 ? "y" : "z"; }
+
 struct Box {
     double lo[3] = {0, 0, 0};
     double hi[3] = {0, 0, 0};

@@ -81,7 +81,7 @@ void NeighborList::check_box(const Particles &p, const Box &box, double skin) {
         if (box.periodic[a] && box.length(a) < 3.0 * cutoff)
             fail(GRAN_ERR_STATE,
                  std::string("periodic box length ") + num(box.length(a)) + " along " +
-                     "xyz"[a] + " is shorter than 3 x (largest diameter + skin) = " +
+                     axis_name(a) + " is shorter than 3 x (largest diameter + skin) = " +
                      num(3.0 * cutoff) +
                      "; enlarge the box, or make the axis non-periodic");
     }

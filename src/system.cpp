@@ -12,12 +12,6 @@
 
 namespace gran {
 
-namespace {
-
-const char *axis_name(int a) { return a == 0 ? "x" : a == 1 ? "y" : "z"; }
-
-} // namespace
-
 void System::set_box(const double lo[3], const double hi[3], const bool periodic[3]) {
     if (p_.size() > 0)
         fail(GRAN_ERR_STATE, "the box cannot be changed once particles have been added; "
