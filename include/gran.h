@@ -13,6 +13,9 @@
  *   ascending particle-id order. Vectors are stored as 3 consecutive doubles per particle
  *   (x0 y0 z0 x1 y1 z1 ...).
  * - No call aborts, prints, or lets an exception escape.
+ * - From inside the post-force callback (gran_set_post_force_callback()), the getters and
+ *   gran_add_forces() may be called; every call that changes the system returns
+ *   ::GRAN_ERR_STATE and changes nothing.
  *
  * **Ownership and threads.** A ::gran_system is created by gran_create() and owned by the
  * caller until gran_destroy(). The library keeps no global mutable state: distinct systems
@@ -31,7 +34,7 @@
 /** @brief Major version: changes only when the ABI breaks. */
 #define GRAN_VERSION_MAJOR 0
 /** @brief Minor version: new functionality, ABI compatible. */
-#define GRAN_VERSION_MINOR 1
+#define GRAN_VERSION_MINOR 2
 /** @brief Patch version: fixes only. */
 #define GRAN_VERSION_PATCH 0
 /** @brief The version as one number, MAJOR*10000 + MINOR*100 + PATCH. */
@@ -64,7 +67,8 @@ typedef enum gran_status {
     GRAN_ERR_IO,         /**< A file could not be read or written. */
     GRAN_ERR_FORMAT,     /**< Input data is malformed. */
     GRAN_ERR_UNSTABLE,   /**< The integration became unstable (too large a step or NaN). */
-    GRAN_ERR_INTERNAL    /**< A bug in libgran; please report it with the message. */
+    GRAN_ERR_INTERNAL,   /**< A bug in libgran; please report it with the message. */
+    GRAN_ERR_CALLBACK    /**< The post-force callback asked gran_step() to stop. */
 } gran_status;
 
 /** @brief The contact laws (LAMMPS granular pair styles). */
@@ -278,8 +282,8 @@ GRAN_API gran_status gran_set_threads(gran_system *sys, int nthreads);
  * @param[in]      omega   Angular velocities, 3n values, or NULL for zero.
  * @param[in]      radius  Radii, n values, > 0.
  * @param[in]      density Densities, n values, > 0.
- * @param[out]     ids     Receives the n new ids, or NULL. Ids are 0, 1, 2, ... in insertion
- *                         order and never reused.
+ * @param[out]     ids     Receives the n new ids, or NULL. Ids count up from 0 in insertion
+ *                         order and are never reused, even after removal.
  * @return ::GRAN_OK on success.
  * @retval GRAN_ERR_INVALID NULL handle or required array, non-finite value, radius or
  *                          density <= 0, or a particle outside the box on a non-periodic axis.
@@ -473,7 +477,8 @@ GRAN_API gran_status gran_get_velocities(const gran_system *sys, double *v, size
 GRAN_API gran_status gran_get_omegas(const gran_system *sys, double *omega, size_t n);
 
 /**
- * @brief Total forces of the last force evaluation: contacts plus gravity; zero for frozen
+ * @brief Total forces of the last force evaluation: contacts (with particles and walls),
+ *        gravity, external forces and those added by the callback; zero for frozen
  *        particles and before the first step.
  * @param[in]  sys The system.
  * @param[out] f   Buffer of 3n values.
@@ -543,6 +548,540 @@ GRAN_API size_t gran_contact_count(const gran_system *sys);
  * @return The number of listed pairs.
  */
 GRAN_API size_t gran_neighbor_count(const gran_system *sys);
+
+/** @} */
+
+/* ------------------------------------------------------------------------------------ */
+/** @name Walls
+ * Granular walls, as LAMMPS `fix wall/gran`: the particle-particle contact law with the
+ * wall as a body of infinite mass and infinite radius. The effective mass of a
+ * particle-wall contact is the particle's mass, the Hertz effective radius is the
+ * particle's radius, and for ::GRAN_HERTZIAN the distance d is the particle's diameter.
+ * Each particle-wall contact keeps its own shear history. A wall uses the particle-particle
+ * law, as set at each step, until gran_set_wall_pair_style() gives it its own;
+ * gran_set_limit_damping() applies to all walls. Frozen particles do not touch walls.
+ * Wall ids are 0, 1, 2, ... in the order walls are added. */
+/** @{ */
+
+/**
+ * @brief Add an infinite plane normal to an axis.
+ *
+ * With @p side = +1 particles live on the high side of the plane (a floor, like LAMMPS
+ * `wall/gran ... zplane lo NULL`); with -1 on the low side (a ceiling, `zplane NULL hi`).
+ * A particle touches the plane when the distance of its center from the plane is at most
+ * its radius.
+ * @param[in,out] sys      The system.
+ * @param[in]      axis     Normal axis: 0 (x), 1 (y) or 2 (z).
+ * @param[in]      position Coordinate of the plane along @p axis.
+ * @param[in]      side     +1 or -1, as above.
+ * @param[out]     wall_id  Receives the new wall's id, or NULL.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL handle, @p axis not 0-2, @p side not +1/-1, or a
+ *                          non-finite @p position.
+ * @retval GRAN_ERR_STATE   Called from the post-force callback.
+ * @retval GRAN_ERR_NOMEM   Allocation failed.
+ */
+GRAN_API gran_status gran_add_wall_plane(gran_system *sys, int axis, double position,
+                                         int side, int *wall_id);
+
+/**
+ * @brief Add an infinite cylinder along an axis, with the particles inside.
+ *
+ * (@p c1, @p c2) is the center in the other two coordinates in cyclic order: (y, z) for
+ * axis 0, (z, x) for axis 1, (x, y) for axis 2. Axis 2 with center (0, 0) is LAMMPS
+ * `wall/gran ... zcylinder radius`.
+ * @param[in,out] sys     The system.
+ * @param[in]      axis    The cylinder's axis: 0, 1 or 2.
+ * @param[in]      c1      First center coordinate.
+ * @param[in]      c2      Second center coordinate.
+ * @param[in]      radius  Radius, > 0.
+ * @param[out]     wall_id Receives the new wall's id, or NULL.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL handle, @p axis not 0-2, non-finite center, or
+ *                          @p radius <= 0 or non-finite.
+ * @retval GRAN_ERR_STATE   Called from the post-force callback.
+ * @retval GRAN_ERR_NOMEM   Allocation failed.
+ */
+GRAN_API gran_status gran_add_wall_cylinder(gran_system *sys, int axis, double c1, double c2,
+                                            double radius, int *wall_id);
+
+/**
+ * @brief Number of walls.
+ * @param[in] sys The system; NULL gives 0.
+ * @return The wall count.
+ */
+GRAN_API size_t gran_wall_count(const gran_system *sys);
+
+/**
+ * @brief Give a wall its own contact law, as gran_set_pair_style() does for pairs.
+ *
+ * Tangential parameters revert to their defaults (kt = 2/7 kn, gamma_t = gamma_n/2) until
+ * gran_set_wall_tangential() overrides them. Changing the wall's model between one with
+ * shear history and one without clears that wall's history.
+ * @param[in,out] sys      The system.
+ * @param[in]      wall_id  The wall.
+ * @param[in]      model    Contact law.
+ * @param[in]      kn       Normal stiffness, > 0.
+ * @param[in]      gamma_n  Normal damping, >= 0.
+ * @param[in]      xmu      Friction coefficient, >= 0.
+ * @param[in]      dampflag 1 for tangential damping, 0 for none.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL handle or a parameter out of its domain.
+ * @retval GRAN_ERR_RANGE   Unknown wall id.
+ * @retval GRAN_ERR_STATE   Called from the post-force callback.
+ */
+GRAN_API gran_status gran_set_wall_pair_style(gran_system *sys, int wall_id, gran_model model,
+                                              double kn, double gamma_n, double xmu,
+                                              int dampflag);
+
+/**
+ * @brief Override a wall's tangential stiffness and damping.
+ *
+ * The wall must have its own law (gran_set_wall_pair_style()). dampflag 0 still zeroes
+ * gamma_t.
+ * @param[in,out] sys     The system.
+ * @param[in]      wall_id The wall.
+ * @param[in]      kt      Tangential stiffness, > 0.
+ * @param[in]      gamma_t Tangential damping, >= 0.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL handle or a parameter out of its domain.
+ * @retval GRAN_ERR_RANGE   Unknown wall id.
+ * @retval GRAN_ERR_STATE   The wall has no law of its own, or called from the callback.
+ */
+GRAN_API gran_status gran_set_wall_tangential(gran_system *sys, int wall_id, double kt,
+                                              double gamma_t);
+
+/**
+ * @brief Oscillate a wall: displacement A - A cos(2 pi t / period) along @p axis, and
+ *        velocity (2 pi A / period) sin(2 pi t / period), t counted from this call.
+ *
+ * Along a plane's normal the plane moves; along any other axis (or a cylinder's own axis)
+ * the wall only slides, and its surface velocity acts through friction, as in LAMMPS
+ * `wiggle`. An amplitude of 0 stops the motion where it is. The wiggle adds to any shear.
+ * @param[in,out] sys       The system.
+ * @param[in]      wall_id   The wall.
+ * @param[in]      axis      0, 1 or 2.
+ * @param[in]      amplitude A, finite.
+ * @param[in]      period    > 0.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL handle, @p axis not 0-2, non-finite @p amplitude, or
+ *                          @p period <= 0 or non-finite.
+ * @retval GRAN_ERR_RANGE   Unknown wall id.
+ * @retval GRAN_ERR_STATE   Called from the post-force callback.
+ */
+GRAN_API gran_status gran_set_wall_wiggle(gran_system *sys, int wall_id, int axis,
+                                          double amplitude, double period);
+
+/**
+ * @brief Move a wall's surface tangentially at a constant speed.
+ *
+ * For a plane, @p axis must lie in the plane: the plane slides along it at @p velocity
+ * (LAMMPS `shear`). For a cylinder, @p axis must be the cylinder's own axis: the cylinder
+ * turns about it with surface speed @p velocity, counterclockwise (right-handed about the
+ * axis) for positive values. Velocity 0 stops the shear.
+ * @param[in,out] sys      The system.
+ * @param[in]      wall_id  The wall.
+ * @param[in]      axis     0, 1 or 2, as above.
+ * @param[in]      velocity Surface speed, finite.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL handle, @p axis not 0-2 or not allowed for this wall, or
+ *                          non-finite @p velocity.
+ * @retval GRAN_ERR_RANGE   Unknown wall id.
+ * @retval GRAN_ERR_STATE   Called from the post-force callback.
+ */
+GRAN_API gran_status gran_set_wall_shear(gran_system *sys, int wall_id, int axis,
+                                         double velocity);
+
+/**
+ * @brief The total force that particles exerted on a wall in the last force evaluation.
+ * @param[in]  sys     The system.
+ * @param[in]  wall_id The wall.
+ * @param[out] f       Receives the force (3 values); zero before the first step.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL pointer.
+ * @retval GRAN_ERR_RANGE   Unknown wall id.
+ */
+GRAN_API gran_status gran_get_wall_force(const gran_system *sys, int wall_id, double f[3]);
+
+/**
+ * @brief A wall's displacement from where it was added, and its translational velocity,
+ *        both at the current time (a wiggle's; a shear is a surface motion and not
+ *        included).
+ * @param[in]  sys          The system.
+ * @param[in]  wall_id      The wall.
+ * @param[out] displacement Receives 3 values, or NULL.
+ * @param[out] velocity     Receives 3 values, or NULL.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL handle.
+ * @retval GRAN_ERR_RANGE   Unknown wall id.
+ */
+GRAN_API gran_status gran_get_wall_motion(const gran_system *sys, int wall_id,
+                                          double displacement[3], double velocity[3]);
+
+/** @} */
+/* ------------------------------------------------------------------------------------ */
+/** @name Insertion, removal and types */
+/** @{ */
+
+/**
+ * @brief Insert up to @p n spheres at random, non-overlapping places in a region (as
+ *        LAMMPS `fix pour` does in one go). All-or-nothing on failure.
+ *
+ * Each sphere lies wholly inside the box [@p lo, @p hi] and, on non-periodic axes, inside
+ * the system's box; it overlaps no existing particle (periodic images included), no
+ * sphere placed before it, and no wall. Radii are uniform in [@p rmin, @p rmax]. Each
+ * sphere gets up to 1000 random tries; when one fails that many, the region is taken as
+ * full and insertion stops. The result depends only on the arguments and the system's
+ * state: the same seed gives the same spheres. Expected cost O(n), through a cell grid.
+ * @param[in,out] sys      The system; its box must be set.
+ * @param[in]      lo       Low corner of the region.
+ * @param[in]      hi       High corner, > @p lo on every axis.
+ * @param[in]      n        Number of spheres wanted.
+ * @param[in]      rmin     Smallest radius, > 0.
+ * @param[in]      rmax     Largest radius, >= @p rmin.
+ * @param[in]      density  Density of every sphere, > 0.
+ * @param[in]      v        Velocity of every sphere (3 values), or NULL for zero.
+ * @param[in]      seed     Random seed.
+ * @param[out]     ids      Receives the new ids (room for @p n), or NULL.
+ * @param[out]     inserted Receives how many were inserted, or NULL.
+ * @return ::GRAN_OK on success, even when fewer than @p n fit.
+ * @retval GRAN_ERR_INVALID NULL handle or corner, non-finite value, @p hi <= @p lo on an
+ *                          axis, @p rmin <= 0, @p rmax < @p rmin, @p density <= 0, or a
+ *                          region with no room for a sphere of radius @p rmax.
+ * @retval GRAN_ERR_STATE   The box has not been set, or called from the callback.
+ * @retval GRAN_ERR_RANGE   The system would exceed 2^27 particles.
+ * @retval GRAN_ERR_NOMEM   Allocation failed.
+ */
+GRAN_API gran_status gran_insert_random(gran_system *sys, const double lo[3], const double hi[3],
+                                        size_t n, double rmin, double rmax, double density,
+                                        const double v[3], uint64_t seed, int64_t *ids,
+                                        size_t *inserted);
+
+/**
+ * @brief Remove particles by id. All-or-nothing.
+ *
+ * Ids are never reused and the other particles keep theirs. The contact history of the
+ * removed particles is dropped; nothing else changes.
+ * @param[in,out] sys The system.
+ * @param[in]      n   Number of ids.
+ * @param[in]      ids The ids, each once.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL pointer, or an id given twice.
+ * @retval GRAN_ERR_RANGE   An id that names no particle.
+ * @retval GRAN_ERR_STATE   Called from the post-force callback.
+ */
+GRAN_API gran_status gran_remove_particles(gran_system *sys, size_t n, const int64_t *ids);
+
+/**
+ * @brief Remove every particle, frozen or not, whose center (wrapped into the box) lies in
+ *        [@p lo, @p hi) on all three axes: a hopper's outlet, for example.
+ * @param[in,out] sys     The system.
+ * @param[in]      lo      Low corner.
+ * @param[in]      hi      High corner, > @p lo on every axis.
+ * @param[out]     removed Receives how many were removed, or NULL.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL handle or corner, NaN, or @p hi <= @p lo on an axis.
+ * @retval GRAN_ERR_STATE   Called from the post-force callback.
+ */
+GRAN_API gran_status gran_remove_in_region(gran_system *sys, const double lo[3],
+                                           const double hi[3], size_t *removed);
+
+/**
+ * @brief Set every particle's integer type (a label, as LAMMPS atom types; default 0).
+ * @param[in,out] sys   The system.
+ * @param[in]      types n types in ascending id order.
+ * @param[in]      n     Must equal gran_count().
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL pointer.
+ * @retval GRAN_ERR_RANGE   @p n differs from gran_count().
+ * @retval GRAN_ERR_STATE   Called from the post-force callback.
+ */
+GRAN_API gran_status gran_set_types(gran_system *sys, const int32_t *types, size_t n);
+
+/**
+ * @brief Particle types.
+ * @param[in]  sys   The system.
+ * @param[out] types Buffer of @p n values.
+ * @param[in]  n     Capacity in particles.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL pointer.
+ * @retval GRAN_ERR_RANGE   @p n < gran_count().
+ */
+GRAN_API gran_status gran_get_types(const gran_system *sys, int32_t *types, size_t n);
+
+/**
+ * @brief Freeze or release every particle that has a type now, as gran_set_frozen() does
+ *        for one. Particles given the type later are not affected.
+ * @param[in,out] sys    The system.
+ * @param[in]      type   The type.
+ * @param[in]      frozen 1 to freeze, 0 to release.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL handle or @p frozen not 0/1.
+ * @retval GRAN_ERR_RANGE   No particle has this type.
+ * @retval GRAN_ERR_STATE   Called from the post-force callback.
+ */
+GRAN_API gran_status gran_set_frozen_type(gran_system *sys, int32_t type, int frozen);
+
+/** @} */
+/* ------------------------------------------------------------------------------------ */
+/** @name External forces and the post-force callback
+ * For coupling: a CFD code sets drag with gran_set_external(), or adds it from a callback. */
+/** @{ */
+
+/**
+ * @brief Hold a force and torque on every particle, added at every force evaluation until
+ *        changed or cleared. All-or-nothing. Frozen particles ignore theirs.
+ * @param[in,out] sys    The system.
+ * @param[in]      f      3n forces in ascending id order, or NULL for zero.
+ * @param[in]      torque 3n torques in ascending id order, or NULL for zero.
+ * @param[in]      n      Must equal gran_count().
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL handle or a non-finite value.
+ * @retval GRAN_ERR_RANGE   @p n differs from gran_count().
+ * @retval GRAN_ERR_STATE   Called from the post-force callback.
+ * @retval GRAN_ERR_NOMEM   Allocation failed.
+ */
+GRAN_API gran_status gran_set_external(gran_system *sys, const double *f, const double *torque,
+                                       size_t n);
+
+/**
+ * @brief Remove the external forces and torques set by gran_set_external().
+ * @param[in,out] sys The system.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL handle.
+ * @retval GRAN_ERR_STATE   Called from the post-force callback.
+ */
+GRAN_API gran_status gran_clear_external(gran_system *sys);
+
+/**
+ * @brief A function called after every force evaluation.
+ *
+ * It sees positions at the new step, velocities at the half step (as the forces do), and
+ * forces so far. It may call the getters and gran_add_forces(); any other call that
+ * changes the system returns ::GRAN_ERR_STATE.
+ * @param sys  The system being stepped.
+ * @param user The pointer given to gran_set_post_force_callback().
+ * @return 0 to go on; anything else ends gran_step() after the current step, which returns
+ *         ::GRAN_ERR_CALLBACK.
+ */
+typedef int (*gran_post_force_fn)(gran_system *sys, void *user);
+
+/**
+ * @brief Install (or, with NULL, remove) the post-force callback.
+ *
+ * It is called once per step, after the contact, gravity and external forces are summed
+ * and before the second half kick; and also after the setup evaluation with which a call
+ * to gran_step() begins after a change of state.
+ * @param[in,out] sys  The system.
+ * @param[in]      fn   The callback, or NULL.
+ * @param[in]      user Passed to @p fn unchanged.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL handle.
+ * @retval GRAN_ERR_STATE   Called from the callback.
+ */
+GRAN_API gran_status gran_set_post_force_callback(gran_system *sys, gran_post_force_fn fn,
+                                                  void *user);
+
+/**
+ * @brief Add forces and torques to the current force evaluation; only from the post-force
+ *        callback. All-or-nothing. Frozen particles ignore theirs.
+ * @param[in,out] sys    The system.
+ * @param[in]      f      3n forces in ascending id order, or NULL.
+ * @param[in]      torque 3n torques in ascending id order, or NULL.
+ * @param[in]      n      Must equal gran_count().
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL handle or a non-finite value.
+ * @retval GRAN_ERR_RANGE   @p n differs from gran_count().
+ * @retval GRAN_ERR_STATE   Not called from the post-force callback.
+ */
+GRAN_API gran_status gran_add_forces(gran_system *sys, const double *f, const double *torque,
+                                     size_t n);
+
+/** @} */
+/* ------------------------------------------------------------------------------------ */
+/** @name Contacts, energy budget and stress
+ * These report the last force evaluation, and need contact tracking turned on before it
+ * (gran_track_contacts()). */
+/** @{ */
+
+/**
+ * @brief Record every contact at each force evaluation, and keep the energy budget.
+ *
+ * Needed by gran_get_contacts(), gran_get_stress() and gran_get_energy_budget(). Off by
+ * default because it costs time at every step. Turning it on starts the budget afresh;
+ * the records appear with the next force evaluation.
+ * @param[in,out] sys The system.
+ * @param[in]      on  1 to track, 0 to stop.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL handle or @p on not 0/1.
+ * @retval GRAN_ERR_STATE   Called from the post-force callback.
+ */
+GRAN_API gran_status gran_track_contacts(gran_system *sys, int on);
+
+/** @brief What the second body of a contact is. */
+typedef enum gran_contact_kind {
+    GRAN_CONTACT_PARTICLE = 0, /**< Another particle: gran_contact::j is its id. */
+    GRAN_CONTACT_WALL = 1      /**< A wall: gran_contact::j is its wall id. */
+} gran_contact_kind;
+
+/**
+ * @brief One contact at the last force evaluation. Fixed layout: 2 int64, 2 int32, then
+ *        doubles, 248 bytes with no padding.
+ *
+ * The force on i is force = normal_elastic + normal_damping + tangential_elastic +
+ * tangential_damping, up to rounding; j (a particle) gets -force. Summed over contacts,
+ * force, torque_i and torque_j give the contact part of gran_get_forces() and
+ * gran_get_torques(), up to the rounding of the order of summation.
+ */
+typedef struct gran_contact {
+    int64_t i;                    /**< Id of the particle. For pairs, the lower id. */
+    int64_t j;                    /**< Id of the other particle, or the wall id. */
+    int32_t kind;                 /**< A ::gran_contact_kind. */
+    int32_t sliding;              /**< 1 if |Ft| was capped at xmu |Fn| (Coulomb sliding). */
+    double overlap;               /**< delta = Ri + Rj - r (or Ri - distance to the wall). */
+    double normal[3];             /**< Unit normal, from j (or the wall) to i. */
+    double force[3];              /**< Total force on i, as summed into its force. */
+    double normal_elastic[3];     /**< f kn delta n. */
+    double normal_damping[3];     /**< -f meff gamma_n v_n (limited with limit_damping). */
+    double tangential_elastic[3]; /**< -f kt s, after the Coulomb cap. */
+    double tangential_damping[3]; /**< -f meff gamma_t v_t (all of Ft for gran/hooke). */
+    double torque_i[3];           /**< Torque on i. */
+    double torque_j[3];           /**< Torque on j (zero for a wall). */
+    double shear[3];              /**< Shear history s, oriented with the normal. */
+} gran_contact;
+
+/**
+ * @brief Every contact of the last force evaluation, ordered by (kind, i, j): particle
+ *        pairs first, then particle-wall contacts.
+ *
+ * With @p out NULL and @p capacity 0, only @p count is set.
+ * @param[in]  sys      The system.
+ * @param[out] out      Buffer of @p capacity records, or NULL.
+ * @param[in]  capacity Capacity of @p out.
+ * @param[out] count    Receives the number of contacts (also on ::GRAN_ERR_RANGE).
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL handle or @p count, or NULL @p out with capacity > 0.
+ * @retval GRAN_ERR_RANGE   @p capacity is smaller than the number of contacts.
+ * @retval GRAN_ERR_STATE   Contact tracking is off, or no force evaluation since it was
+ *                          turned on.
+ */
+GRAN_API gran_status gran_get_contacts(const gran_system *sys, gran_contact *out,
+                                       size_t capacity, size_t *count);
+
+/**
+ * @brief The shear history of a particle pair, oriented for the normal from @p j to @p i:
+ *        swapping the ids negates it. Zero if the pair is not in contact.
+ * @param[in]  sys   The system.
+ * @param[in]  i     One particle id.
+ * @param[in]  j     The other, != @p i.
+ * @param[out] shear Receives 3 values.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL pointer, or @p i == @p j.
+ * @retval GRAN_ERR_RANGE   Unknown id.
+ */
+GRAN_API gran_status gran_get_contact_history(const gran_system *sys, int64_t i, int64_t j,
+                                              double shear[3]);
+
+/**
+ * @brief Set the shear history of a particle pair, for the next step (a coupler's or a
+ *        user's own restart). Orientation as in gran_get_contact_history().
+ *
+ * If the pair does not touch at the next force evaluation, its history is erased as any
+ * open contact's is.
+ * @param[in,out] sys   The system.
+ * @param[in]      i     One particle id.
+ * @param[in]      j     The other, != @p i.
+ * @param[in]      shear 3 finite values.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL pointer, @p i == @p j, or a non-finite value.
+ * @retval GRAN_ERR_RANGE   Unknown id.
+ * @retval GRAN_ERR_STATE   The pair style keeps no history (::GRAN_HOOKE), or called from
+ *                          the callback.
+ * @retval GRAN_ERR_NOMEM   Allocation failed.
+ */
+GRAN_API gran_status gran_set_contact_history(gran_system *sys, int64_t i, int64_t j,
+                                              const double shear[3]);
+
+/**
+ * @brief The shear history of a particle-wall contact (normal from the wall to the
+ *        particle); zero if they do not touch.
+ * @param[in]  sys     The system.
+ * @param[in]  id      Particle id.
+ * @param[in]  wall_id Wall id.
+ * @param[out] shear   Receives 3 values.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL pointer.
+ * @retval GRAN_ERR_RANGE   Unknown particle or wall id.
+ */
+GRAN_API gran_status gran_get_wall_contact_history(const gran_system *sys, int64_t id,
+                                                   int wall_id, double shear[3]);
+
+/**
+ * @brief Set the shear history of a particle-wall contact, for the next step.
+ * @param[in,out] sys     The system.
+ * @param[in]      id      Particle id.
+ * @param[in]      wall_id Wall id.
+ * @param[in]      shear   3 finite values.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL pointer or a non-finite value.
+ * @retval GRAN_ERR_RANGE   Unknown particle or wall id.
+ * @retval GRAN_ERR_STATE   The wall's law keeps no history, or called from the callback.
+ */
+GRAN_API gran_status gran_set_wall_contact_history(gran_system *sys, int64_t id, int wall_id,
+                                                   const double shear[3]);
+
+/**
+ * @brief The energy budget since contact tracking was turned on (see docs/energy.md).
+ *
+ * With E0 the total at the start, the balance is
+ *   kinetic + elastic + gravitational + dissipated - work = E0 + injected,
+ * and #gran_energy::balance_error is its left side minus its right side.
+ */
+typedef struct gran_energy {
+    double kinetic_translational;  /**< Sum of 1/2 m v^2. */
+    double kinetic_rotational;     /**< Sum of 1/2 I omega^2. */
+    double elastic_normal;         /**< Stored in contact overlaps (closed form per model). */
+    double elastic_tangential;     /**< Stored in tangential springs, 1/2 f kt |s|^2. */
+    double gravitational;          /**< -sum m g . (x - x_start), unwrapped positions. */
+    double dissipated_normal;      /**< Cumulative, by normal damping. */
+    double dissipated_tangential;  /**< Cumulative, by tangential damping. */
+    double dissipated_sliding;     /**< Cumulative, by Coulomb sliding. */
+    double work_walls;             /**< Cumulative work done on particles by moving walls. */
+    double work_external;          /**< Cumulative work of gran_set_external() and
+                                        gran_add_forces() forces and torques. */
+    double injected;               /**< Energy changed between steps by the caller: particles
+                                        added or removed, state set, walls added, ... */
+    double initial;                /**< E0: kinetic + elastic at the start. */
+    double balance_error;          /**< The balance's left side minus its right side. */
+} gran_energy;
+
+/**
+ * @brief The energy budget, as of the last step.
+ * @param[in]  sys The system.
+ * @param[out] e   Receives the budget.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL pointer.
+ * @retval GRAN_ERR_STATE   Contact tracking is off, or no force evaluation since it was
+ *                          turned on.
+ */
+GRAN_API gran_status gran_get_energy_budget(const gran_system *sys, gran_energy *e);
+
+/**
+ * @brief The system's pressure tensor, kinetic plus contact virial, as LAMMPS
+ *        `compute pressure` reports it: compression positive, the negative of the Cauchy
+ *        stress.
+ *
+ * P_ab = (sum_i m_i v_ia v_ib + sum_contacts r_a F_b) / V, with r = x_i - x_j (the
+ * periodic image as the contact sees it), F the force on i, and V the box volume. The
+ * order is xx, yy, zz, xy, xz, yz. Particle-wall forces are external and not included.
+ * @param[in]  sys The system.
+ * @param[out] s   Receives 6 values.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL pointer.
+ * @retval GRAN_ERR_STATE   Contact tracking is off, or no force evaluation since it was
+ *                          turned on.
+ */
+GRAN_API gran_status gran_get_stress(const gran_system *sys, double s[6]);
 
 /** @} */
 
