@@ -5,6 +5,7 @@
 #include <cstring>
 #include <new>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "error.hpp"
@@ -131,6 +132,49 @@ bool valid_model(const gran_model &model) {
     return as_int(model) >= GRAN_HOOKE && as_int(model) <= GRAN_HERTZIAN;
 }
 
+
+void need_axis(int axis, const char *name = "axis") {
+    if (axis < 0 || axis > 2)
+        fail(GRAN_ERR_INVALID, std::string(name) + " = " + std::to_string(axis) +
+                                   " must be 0 (x), 1 (y) or 2 (z)");
+}
+
+void need_model(const gran_model &model) {
+    if (!valid_model(model))
+        fail(GRAN_ERR_INVALID, "model = " + std::to_string(as_int(model)) +
+                                   " is not a gran_model (GRAN_HOOKE .. GRAN_HERTZIAN)");
+}
+
+// The checks gran_set_pair_style and gran_set_wall_pair_style share.
+void need_law(const gran_model &model, double kn, double gamma_n, double xmu, int dampflag) {
+    need_model(model);
+    need_positive(kn, "kn");
+    need_nonnegative(gamma_n, "gamma_n");
+    need_nonnegative(xmu, "xmu");
+    need_flag(dampflag, "dampflag");
+}
+
+// A region [lo, hi] with hi > lo on every axis.
+void need_region(const double *lo, const double *hi) {
+    need(lo, "lo");
+    need(hi, "hi");
+    for (int a = 0; a < 3; ++a) {
+        need_finite(lo[a], element("lo", a));
+        need_finite(hi[a], element("hi", a));
+        if (!(hi[a] > lo[a]))
+            fail(GRAN_ERR_INVALID, "hi[" + std::to_string(a) + "] = " + num(hi[a]) +
+                                       " must be greater than lo[" + std::to_string(a) +
+                                       "] = " + num(lo[a]));
+    }
+}
+
+// Two distinct particle ids, as storage indices.
+std::pair<size_t, size_t> need_pair(const gran_system *sys, int64_t i, int64_t j) {
+    if (i == j)
+        fail(GRAN_ERR_INVALID, "i = j = " + std::to_string(i) + ": a contact needs two particles");
+    return {sys->sys.index_of(i), sys->sys.index_of(j)};
+}
+
 // Copy a per-particle array out, in ascending id order.
 template <class T>
 gran_status copy_out(const gran_system *sys, T *out, size_t n,
@@ -178,6 +222,7 @@ const char *gran_status_string(gran_status status) {
     case GRAN_ERR_FORMAT: return "malformed input";
     case GRAN_ERR_UNSTABLE: return "integration unstable";
     case GRAN_ERR_INTERNAL: return "internal error";
+    case GRAN_ERR_CALLBACK: return "stopped by the post-force callback";
     }
     return "unknown status";
 }
@@ -195,6 +240,7 @@ gran_status gran_set_box(gran_system *sys, const double lo[3], const double hi[3
                          const int periodic[3]) {
     GRAN_REQUIRE_HANDLE(sys);
     return guarded(sys, [&] {
+        sys->sys.require_mutable();
         need(lo, "lo");
         need(hi, "hi");
         need(periodic, "periodic");
@@ -219,6 +265,7 @@ gran_status gran_set_box(gran_system *sys, const double lo[3], const double hi[3
 gran_status gran_set_timestep(gran_system *sys, double dt) {
     GRAN_REQUIRE_HANDLE(sys);
     return guarded(sys, [&] {
+        sys->sys.require_mutable();
         need_positive(dt, "dt");
         sys->sys.set_timestep(dt);
     });
@@ -227,6 +274,7 @@ gran_status gran_set_timestep(gran_system *sys, double dt) {
 gran_status gran_set_gravity(gran_system *sys, const double g[3]) {
     GRAN_REQUIRE_HANDLE(sys);
     return guarded(sys, [&] {
+        sys->sys.require_mutable();
         need(g, "g");
         need_all_finite(g, 3, "g");
         sys->sys.set_gravity(g);
@@ -236,6 +284,7 @@ gran_status gran_set_gravity(gran_system *sys, const double g[3]) {
 gran_status gran_set_skin(gran_system *sys, double skin) {
     GRAN_REQUIRE_HANDLE(sys);
     return guarded(sys, [&] {
+        sys->sys.require_mutable();
         need_positive(skin, "skin");
         sys->sys.set_skin(skin);
     });
@@ -245,13 +294,8 @@ gran_status gran_set_pair_style(gran_system *sys, gran_model model, double kn, d
                                 double xmu, int dampflag) {
     GRAN_REQUIRE_HANDLE(sys);
     return guarded(sys, [&] {
-        if (!valid_model(model))
-            fail(GRAN_ERR_INVALID, "model = " + std::to_string(as_int(model)) +
-                                       " is not a gran_model (GRAN_HOOKE .. GRAN_HERTZIAN)");
-        need_positive(kn, "kn");
-        need_nonnegative(gamma_n, "gamma_n");
-        need_nonnegative(xmu, "xmu");
-        need_flag(dampflag, "dampflag");
+        sys->sys.require_mutable();
+        need_law(model, kn, gamma_n, xmu, dampflag);
         sys->sys.set_pair_style(model, kn, gamma_n, xmu, dampflag);
     });
 }
@@ -259,6 +303,7 @@ gran_status gran_set_pair_style(gran_system *sys, gran_model model, double kn, d
 gran_status gran_set_tangential(gran_system *sys, double kt, double gamma_t) {
     GRAN_REQUIRE_HANDLE(sys);
     return guarded(sys, [&] {
+        sys->sys.require_mutable();
         need_nonnegative(kt, "kt");
         need_nonnegative(gamma_t, "gamma_t");
         sys->sys.set_tangential(kt, gamma_t);
@@ -268,6 +313,7 @@ gran_status gran_set_tangential(gran_system *sys, double kt, double gamma_t) {
 gran_status gran_set_limit_damping(gran_system *sys, int on) {
     GRAN_REQUIRE_HANDLE(sys);
     return guarded(sys, [&] {
+        sys->sys.require_mutable();
         need_flag(on, "limit_damping flag on");
         sys->sys.set_limit_damping(on != 0);
     });
@@ -306,6 +352,7 @@ const char *gran_model_name(gran_model model) {
 gran_status gran_set_threads(gran_system *sys, int nthreads) {
     GRAN_REQUIRE_HANDLE(sys);
     return guarded(sys, [&] {
+        sys->sys.require_mutable();
         if (nthreads < 1)
             fail(GRAN_ERR_INVALID, "nthreads = " + std::to_string(nthreads) + " must be >= 1");
         if (nthreads > 1)
@@ -319,6 +366,7 @@ gran_status gran_add_particles(gran_system *sys, size_t n, const double *x, cons
                                const double *density, int64_t *ids) {
     GRAN_REQUIRE_HANDLE(sys);
     return guarded(sys, [&] {
+        sys->sys.require_mutable();
         if (n == 0) return;
         sys->sys.require_room(n); // before reading 3n values
         need(x, "x");
@@ -336,6 +384,7 @@ gran_status gran_add_particles(gran_system *sys, size_t n, const double *x, cons
 gran_status gran_set_frozen(gran_system *sys, int64_t id, int frozen) {
     GRAN_REQUIRE_HANDLE(sys);
     return guarded(sys, [&] {
+        sys->sys.require_mutable();
         need_flag(frozen, "frozen");
         sys->sys.set_frozen(sys->sys.index_of(id), frozen != 0);
     });
@@ -354,6 +403,7 @@ size_t gran_count(const gran_system *sys) { return sys ? sys->sys.particles().si
 gran_status gran_set_positions(gran_system *sys, const double *x, size_t n) {
     GRAN_REQUIRE_HANDLE(sys);
     return guarded(sys, [&] {
+        sys->sys.require_mutable();
         need(x, "x");
         need_exact_count(sys, n);
         need_all_finite(x, 3 * n, "x");
@@ -364,6 +414,7 @@ gran_status gran_set_positions(gran_system *sys, const double *x, size_t n) {
 gran_status gran_set_velocities(gran_system *sys, const double *v, size_t n) {
     GRAN_REQUIRE_HANDLE(sys);
     return guarded(sys, [&] {
+        sys->sys.require_mutable();
         need(v, "v");
         need_exact_count(sys, n);
         need_all_finite(v, 3 * n, "v");
@@ -374,6 +425,7 @@ gran_status gran_set_velocities(gran_system *sys, const double *v, size_t n) {
 gran_status gran_set_omegas(gran_system *sys, const double *omega, size_t n) {
     GRAN_REQUIRE_HANDLE(sys);
     return guarded(sys, [&] {
+        sys->sys.require_mutable();
         need(omega, "omega");
         need_exact_count(sys, n);
         need_all_finite(omega, 3 * n, "omega");
@@ -384,6 +436,7 @@ gran_status gran_set_omegas(gran_system *sys, const double *omega, size_t n) {
 gran_status gran_step(gran_system *sys, int64_t nsteps) {
     GRAN_REQUIRE_HANDLE(sys);
     return guarded(sys, [&] {
+        sys->sys.require_mutable();
         if (nsteps < 0)
             fail(GRAN_ERR_INVALID, "nsteps = " + std::to_string(nsteps) + " must be >= 0");
         sys->sys.step(nsteps);
@@ -405,7 +458,7 @@ gran_status gran_get_positions(const gran_system *sys, double *x, size_t n) {
         need_capacity(sys, n, "x");
         int32_t image[3];
         const gran::Particles &p = sys->sys.particles();
-        for (size_t id = 0; id < p.size(); ++id) sys->sys.wrapped(p.slot[id], &x[3 * id], image);
+        p.in_id_order([&](size_t k, size_t i) { sys->sys.wrapped(i, &x[3 * k], image); });
     });
 }
 
@@ -416,7 +469,7 @@ gran_status gran_get_images(const gran_system *sys, int32_t *image, size_t n) {
         need_capacity(sys, n, "image");
         double x[3];
         const gran::Particles &p = sys->sys.particles();
-        for (size_t id = 0; id < p.size(); ++id) sys->sys.wrapped(p.slot[id], x, &image[3 * id]);
+        p.in_id_order([&](size_t k, size_t i) { sys->sys.wrapped(i, x, &image[3 * k]); });
     });
 }
 
@@ -457,5 +510,329 @@ gran_status gran_get_energy(const gran_system *sys, double *ke_translational,
 size_t gran_contact_count(const gran_system *sys) { return sys ? sys->sys.contact_count() : 0; }
 
 size_t gran_neighbor_count(const gran_system *sys) { return sys ? sys->sys.neighbor_count() : 0; }
+
+// ---- walls ----------------------------------------------------------------------------
+
+gran_status gran_add_wall_plane(gran_system *sys, int axis, double position, int side,
+                                int *wall_id) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        sys->sys.require_mutable();
+        need_axis(axis);
+        need_finite(position, "position");
+        if (side != 1 && side != -1)
+            fail(GRAN_ERR_INVALID, "side = " + std::to_string(side) +
+                                       " must be +1 (particles above the plane) or -1 (below)");
+        gran::Wall w;
+        w.shape = gran::Wall::Shape::plane;
+        w.axis = axis;
+        w.position = position;
+        w.side = side;
+        const size_t id = sys->sys.add_wall(w);
+        if (wall_id) *wall_id = static_cast<int>(id);
+    });
+}
+
+gran_status gran_add_wall_cylinder(gran_system *sys, int axis, double c1, double c2,
+                                   double radius, int *wall_id) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        sys->sys.require_mutable();
+        need_axis(axis);
+        need_finite(c1, "c1");
+        need_finite(c2, "c2");
+        need_positive(radius, "radius");
+        gran::Wall w;
+        w.shape = gran::Wall::Shape::cylinder;
+        w.axis = axis;
+        w.center[0] = c1;
+        w.center[1] = c2;
+        w.radius = radius;
+        const size_t id = sys->sys.add_wall(w);
+        if (wall_id) *wall_id = static_cast<int>(id);
+    });
+}
+
+size_t gran_wall_count(const gran_system *sys) { return sys ? sys->sys.wall_count() : 0; }
+
+gran_status gran_set_wall_pair_style(gran_system *sys, int wall_id, gran_model model, double kn,
+                                     double gamma_n, double xmu, int dampflag) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        sys->sys.require_mutable();
+        sys->sys.wall(wall_id);
+        need_law(model, kn, gamma_n, xmu, dampflag);
+        sys->sys.set_wall_law(wall_id, model, kn, gamma_n, xmu, dampflag);
+    });
+}
+
+gran_status gran_set_wall_tangential(gran_system *sys, int wall_id, double kt, double gamma_t) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        sys->sys.require_mutable();
+        sys->sys.wall(wall_id);
+        need_positive(kt, "kt");
+        need_nonnegative(gamma_t, "gamma_t");
+        sys->sys.set_wall_tangential(wall_id, kt, gamma_t);
+    });
+}
+
+gran_status gran_set_wall_wiggle(gran_system *sys, int wall_id, int axis, double amplitude,
+                                 double period) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        sys->sys.require_mutable();
+        sys->sys.wall(wall_id);
+        need_axis(axis);
+        need_finite(amplitude, "amplitude");
+        need_positive(period, "period");
+        sys->sys.set_wall_wiggle(wall_id, axis, amplitude, period);
+    });
+}
+
+gran_status gran_set_wall_shear(gran_system *sys, int wall_id, int axis, double velocity) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        sys->sys.require_mutable();
+        sys->sys.wall(wall_id);
+        need_axis(axis);
+        need_finite(velocity, "velocity");
+        sys->sys.set_wall_shear(wall_id, axis, velocity);
+    });
+}
+
+gran_status gran_get_wall_force(const gran_system *sys, int wall_id, double f[3]) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        need(f, "f");
+        std::copy_n(sys->sys.wall(wall_id).force, 3, f);
+    });
+}
+
+gran_status gran_get_wall_motion(const gran_system *sys, int wall_id, double displacement[3],
+                                 double velocity[3]) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        double d[3], v[3];
+        sys->sys.wall(wall_id).motion(sys->sys.current_time(), d, v);
+        if (displacement) std::copy_n(d, 3, displacement);
+        if (velocity) std::copy_n(v, 3, velocity);
+    });
+}
+
+// ---- insertion, removal, types -----------------------------------------------------------
+
+gran_status gran_insert_random(gran_system *sys, const double lo[3], const double hi[3], size_t n,
+                               double rmin, double rmax, double density, const double v[3],
+                               uint64_t seed, int64_t *ids, size_t *inserted) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        sys->sys.require_mutable();
+        need_region(lo, hi);
+        need_positive(rmin, "rmin");
+        need_finite(rmax, "rmax");
+        if (rmax < rmin)
+            fail(GRAN_ERR_INVALID, "rmax = " + num(rmax) + " must be >= rmin = " + num(rmin));
+        need_positive(density, "density");
+        if (v) need_all_finite(v, 3, "v");
+        if (inserted) *inserted = 0;
+        sys->sys.insert_random(lo, hi, n, rmin, rmax, density, v, seed, ids, inserted);
+    });
+}
+
+gran_status gran_remove_particles(gran_system *sys, size_t n, const int64_t *ids) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        sys->sys.require_mutable();
+        if (n == 0) return;
+        need(ids, "ids");
+        std::vector<size_t> indices(n);
+        for (size_t k = 0; k < n; ++k) indices[k] = sys->sys.index_of(ids[k]);
+        std::vector<size_t> sorted(indices);
+        std::sort(sorted.begin(), sorted.end());
+        const auto twice = std::adjacent_find(sorted.begin(), sorted.end());
+        if (twice != sorted.end())
+            fail(GRAN_ERR_INVALID, "id " + std::to_string(sys->sys.particles().id[*twice]) +
+                                       " is given more than once in ids; give each id once");
+        sys->sys.remove(indices);
+    });
+}
+
+gran_status gran_remove_in_region(gran_system *sys, const double lo[3], const double hi[3],
+                                  size_t *removed) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        sys->sys.require_mutable();
+        need_region(lo, hi);
+        std::vector<size_t> inside;
+        const gran::Particles &p = sys->sys.particles();
+        for (size_t i = 0; i < p.size(); ++i) {
+            double x[3];
+            int32_t image[3];
+            sys->sys.wrapped(i, x, image);
+            bool in = true;
+            for (int a = 0; a < 3; ++a) in = in && x[a] >= lo[a] && x[a] < hi[a];
+            if (in) inside.push_back(i);
+        }
+        sys->sys.remove(inside);
+        if (removed) *removed = inside.size();
+    });
+}
+
+gran_status gran_set_types(gran_system *sys, const int32_t *types, size_t n) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        sys->sys.require_mutable();
+        need(types, "types");
+        need_exact_count(sys, n);
+        sys->sys.set_types(types);
+    });
+}
+
+gran_status gran_get_types(const gran_system *sys, int32_t *types, size_t n) {
+    return copy_out(sys, types, n, &gran::Particles::type, "types");
+}
+
+gran_status gran_set_frozen_type(gran_system *sys, int32_t type, int frozen) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        sys->sys.require_mutable();
+        need_flag(frozen, "frozen");
+        const gran::Particles &p = sys->sys.particles();
+        if (std::find(p.type.begin(), p.type.end(), type) == p.type.end())
+            fail(GRAN_ERR_RANGE, "no particle has type " + std::to_string(type) +
+                                     "; set types with gran_set_types first");
+        sys->sys.set_frozen_type(type, frozen != 0);
+    });
+}
+
+// ---- external forces, callback ------------------------------------------------------------
+
+gran_status gran_set_external(gran_system *sys, const double *f, const double *torque, size_t n) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        sys->sys.require_mutable();
+        need_exact_count(sys, n);
+        if (f) need_all_finite(f, 3 * n, "f");
+        if (torque) need_all_finite(torque, 3 * n, "torque");
+        sys->sys.set_external(f, torque);
+    });
+}
+
+gran_status gran_clear_external(gran_system *sys) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        sys->sys.require_mutable();
+        sys->sys.clear_external();
+    });
+}
+
+gran_status gran_set_post_force_callback(gran_system *sys, gran_post_force_fn fn, void *user) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        sys->sys.require_mutable();
+        std::function<int()> callback;
+        if (fn) callback = [sys, fn, user] { return fn(sys, user); };
+        sys->sys.set_post_force_callback(std::move(callback));
+    });
+}
+
+gran_status gran_add_forces(gran_system *sys, const double *f, const double *torque, size_t n) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        sys->sys.require_in_callback();
+        need_exact_count(sys, n);
+        if (f) need_all_finite(f, 3 * n, "f");
+        if (torque) need_all_finite(torque, 3 * n, "torque");
+        sys->sys.add_forces(f, torque);
+    });
+}
+
+// ---- contacts, energy, stress ----------------------------------------------------------------
+
+gran_status gran_track_contacts(gran_system *sys, int on) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        sys->sys.require_mutable();
+        need_flag(on, "on");
+        sys->sys.track_contacts(on != 0);
+    });
+}
+
+gran_status gran_get_contacts(const gran_system *sys, gran_contact *out, size_t capacity,
+                              size_t *count) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        need(count, "count");
+        const std::vector<gran_contact> &records = sys->sys.tracked().records();
+        *count = records.size();
+        if (!out && capacity == 0) return;
+        need(out, "out");
+        if (capacity < records.size())
+            fail(GRAN_ERR_RANGE, "capacity = " + std::to_string(capacity) + " but there are " +
+                                     std::to_string(records.size()) +
+                                     " contacts; pass a buffer of at least *count records");
+        gran::sorted_contacts(records, out);
+    });
+}
+
+gran_status gran_get_contact_history(const gran_system *sys, int64_t i, int64_t j,
+                                     double shear[3]) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        need(shear, "shear");
+        const auto ij = need_pair(sys, i, j);
+        sys->sys.contact_history(ij.first, ij.second, shear);
+    });
+}
+
+gran_status gran_set_contact_history(gran_system *sys, int64_t i, int64_t j,
+                                     const double shear[3]) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        sys->sys.require_mutable();
+        need(shear, "shear");
+        need_all_finite(shear, 3, "shear");
+        const auto ij = need_pair(sys, i, j);
+        sys->sys.set_contact_history(ij.first, ij.second, shear);
+    });
+}
+
+gran_status gran_get_wall_contact_history(const gran_system *sys, int64_t id, int wall_id,
+                                          double shear[3]) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        need(shear, "shear");
+        sys->sys.wall_history(sys->sys.index_of(id), wall_id, shear);
+    });
+}
+
+gran_status gran_set_wall_contact_history(gran_system *sys, int64_t id, int wall_id,
+                                          const double shear[3]) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        sys->sys.require_mutable();
+        need(shear, "shear");
+        need_all_finite(shear, 3, "shear");
+        const size_t i = sys->sys.index_of(id);
+        sys->sys.set_wall_history(i, wall_id, shear);
+    });
+}
+
+gran_status gran_get_energy_budget(const gran_system *sys, gran_energy *e) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        need(e, "e");
+        sys->sys.energy_budget(*e);
+    });
+}
+
+gran_status gran_get_stress(const gran_system *sys, double s[6]) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        need(s, "s");
+        sys->sys.stress(s);
+    });
+}
 
 } // extern "C"

@@ -5,7 +5,8 @@
 // with f = 1 (Hooke), sqrt(delta Ri Rj / (Ri + Rj)) (hertz/history) or
 // sqrt(delta / (Ri + Rj)) (the original hertzian). The arithmetic follows LAMMPS's
 // PairGranHookeHistory::compute() operation by operation, since parity to
-// round-off depends on it.
+// round-off depends on it. A wall is the body j of infinite mass and radius, as in
+// LAMMPS's FixWallGran: Rj = 0 in the sums, f = sqrt(delta Ri) or sqrt(delta / 2Ri).
 #pragma once
 
 #include <cmath>
@@ -13,6 +14,13 @@
 #include "gran.h"
 
 namespace gran {
+
+// Parameters resolved once per force evaluation.
+struct KernelParams {
+    double kn, kt, gamma_n, gamma_t, xmu, dt;
+    bool limit_damping;
+    bool shear_update; // false in the setup evaluation, as LAMMPS's setupflag
+};
 
 struct ContactLaw {
     gran_model model = GRAN_HOOKE_HISTORY;
@@ -30,30 +38,56 @@ struct ContactLaw {
         return tangential_override ? gamma_t_override : 0.5 * gamma_n;
     }
     bool has_history() const { return model != GRAN_HOOKE; }
+    KernelParams kernel_params(double dt, bool shear_update) const {
+        return {kn, kt(), gamma_n, gamma_t(), xmu, dt, limit_damping, shear_update};
+    }
 };
 
-// Parameters resolved once per force evaluation.
-struct KernelParams {
-    double kn, kt, gamma_n, gamma_t, xmu, dt;
-    bool limit_damping;
-    bool shear_update; // false in the setup evaluation, as LAMMPS's setupflag
-};
 
-template <gran_model M>
+// What a contact's second body is: another particle, or a wall (radj = 0, vj the
+// wall's surface velocity, wj = 0).
+enum class Body { particle, wall };
+
+template <gran_model M, Body B>
 inline double hertz_factor(double delta, double radi, double radj, double radsum) {
-    if constexpr (M == GRAN_HERTZ_HISTORY) return std::sqrt(delta * radi * radj / radsum);
-    else if constexpr (M == GRAN_HERTZIAN) return std::sqrt(delta / radsum);
-    else return 1.0;
+    if constexpr (M == GRAN_HERTZ_HISTORY) {
+        if constexpr (B == Body::wall) return std::sqrt(delta * radi);
+        else return std::sqrt(delta * radi * radj / radsum);
+    } else if constexpr (M == GRAN_HERTZIAN) {
+        if constexpr (B == Body::wall) return std::sqrt(delta / (2.0 * radi));
+        else return std::sqrt(delta / radsum);
+    } else {
+        return 1.0;
+    }
+}
+
+// A contact's force split into its parts, for the contact records and the energy
+// budget. Each vector is a force on i; tor_* are the matching torque terms.
+struct ContactParts {
+    double normal_elastic[3], normal_damping[3];
+    double tangential_elastic[3], tangential_damping[3];
+    double tor_elastic[3], tor_damping[3];
+    double factor;       // f: 1 or the Hertz factor
+    double sliding_loss; // spring energy removed by the Coulomb cap in this evaluation
+    bool sliding;        // |Ft| was capped at xmu |Fn|
+};
+
+// (del x f) / r, the torque term of a tangential force f.
+inline void cross_over_r(double rinv, const double del[3], const double f[3], double out[3]) {
+    out[0] = rinv * (del[1] * f[2] - del[2] * f[1]);
+    out[1] = rinv * (del[2] * f[0] - del[0] * f[2]);
+    out[2] = rinv * (del[0] * f[1] - del[1] * f[0]);
 }
 
 // One touching pair. del = xi - xj, rsq = |del|^2 < (radi + radj)^2. shear is the
 // pair's history (3 values, ignored for GRAN_HOOKE). On return fij is the force on i
 // (j gets -fij) and tor is the torque term: torque_i -= radi*tor, torque_j -= radj*tor.
-template <gran_model M>
+// With parts, the force is also split there (at some extra cost); fij is the same.
+template <gran_model M, Body B = Body::particle, bool Split = false>
 [[gnu::always_inline]] inline void contact_force(const KernelParams &p, const double del[3], double rsq,
                           double radi, double radj, const double *vi, const double *vj,
                           const double *wi, const double *wj, double meff,
-                          double *shear, double fij[3], double tor[3]) {
+                          double *shear, double fij[3], double tor[3], ContactParts *parts = nullptr) {
     const double radsum = radi + radj;
     const double r = std::sqrt(rsq);
     const double rinv = 1.0 / r;
@@ -72,9 +106,20 @@ template <gran_model M>
     // normal force: ccel * del, scaled by the Hertz factor
     const double damp = meff * p.gamma_n * vnnr * rsqinv;
     double ccel = p.kn * (radsum - r) * rinv - damp;
-    const double poly = hertz_factor<M>(radsum - r, radi, radj, radsum);
+    const double poly = hertz_factor<M, B>(radsum - r, radi, radj, radsum);
     if constexpr (M != GRAN_HOOKE && M != GRAN_HOOKE_HISTORY) ccel *= poly;
     if (p.limit_damping && ccel < 0.0) ccel = 0.0;
+    if constexpr (Split) {
+        // with limit_damping, the damping part cancels what the spring part exceeds
+        const double elastic = p.kn * (radsum - r) * rinv * poly;
+        for (int k = 0; k < 3; ++k) {
+            parts->normal_elastic[k] = del[k] * elastic;
+            parts->normal_damping[k] = del[k] * (ccel - elastic);
+        }
+        parts->factor = poly;
+        parts->sliding_loss = 0.0;
+        parts->sliding = false;
+    }
 
     // relative velocity at the contact point: vt + del x wr
     const double vtr[3] = {vt[0] - (del[2] * wr[1] - del[1] * wr[2]),
@@ -93,6 +138,7 @@ template <gran_model M>
         const double capped = (fn < fsmag ? fn : fsmag) / (vrel != 0.0 ? vrel : 1.0);
         const double ft = vrel != 0.0 ? capped : 0.0;
         for (int k = 0; k < 3; ++k) fs[k] = -ft * vtr[k];
+        if constexpr (Split) parts->sliding = fn < fsmag;
     } else {
         if (p.shear_update)
             for (int k = 0; k < 3; ++k) shear[k] += vtr[k] * p.dt;
@@ -115,6 +161,11 @@ template <gran_model M>
         // exists; with no history to rescale, there is no tangential force.
         const double fsmag = std::sqrt(fs[0] * fs[0] + fs[1] * fs[1] + fs[2] * fs[2]);
         if (fsmag > fn) {
+            if constexpr (Split) {
+                parts->sliding = true;
+                parts->sliding_loss = 0.5 * poly * p.kt *
+                                      (shear[0] * shear[0] + shear[1] * shear[1] + shear[2] * shear[2]);
+            }
             if (shrmag_sq != 0.0) {
                 const double ratio = fn / fsmag;
                 if (p.kt != 0.0) {
@@ -127,13 +178,23 @@ template <gran_model M>
             } else {
                 fs[0] = fs[1] = fs[2] = 0.0;
             }
+            if constexpr (Split)
+                parts->sliding_loss -= 0.5 * poly * p.kt *
+                                       (shear[0] * shear[0] + shear[1] * shear[1] + shear[2] * shear[2]);
         }
     }
 
     for (int k = 0; k < 3; ++k) fij[k] = del[k] * ccel + fs[k];
-    tor[0] = rinv * (del[1] * fs[2] - del[2] * fs[1]);
-    tor[1] = rinv * (del[2] * fs[0] - del[0] * fs[2]);
-    tor[2] = rinv * (del[0] * fs[1] - del[1] * fs[0]);
+    cross_over_r(rinv, del, fs, tor);
+    if constexpr (Split) {
+        // the spring holds -f kt s; the rest of Ft is the dashpot (all of it for gran/hooke)
+        for (int k = 0; k < 3; ++k) {
+            parts->tangential_elastic[k] = M == GRAN_HOOKE ? 0.0 : -poly * p.kt * shear[k];
+            parts->tangential_damping[k] = fs[k] - parts->tangential_elastic[k];
+        }
+        cross_over_r(rinv, del, parts->tangential_elastic, parts->tor_elastic);
+        cross_over_r(rinv, del, parts->tangential_damping, parts->tor_damping);
+    }
 }
 
 } // namespace gran

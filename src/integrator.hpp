@@ -27,6 +27,10 @@ public:
         }
     }
 
+    // The kick factors of particle i: v += dtfm F, omega += dtirotate T.
+    double dtfm(size_t i) const { return dtfm_[i]; }
+    double dtirotate(size_t i) const { return dtirotate_[i]; }
+
     // First half kick, then drift.
     void initial(Particles &p) const {
         for (size_t i = 0; i < p.size(); ++i) {

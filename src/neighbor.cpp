@@ -100,10 +100,7 @@ struct Bins {
         for (size_t i = 0; i < n; ++i) ++start[cell_of(p, g, i) + 1];
         for (size_t c = 0; c < g.total(); ++c) start[c + 1] += start[c];
         std::vector<uint32_t> fill(start.begin(), start.end() - 1);
-        for (size_t id = 0; id < n; ++id) {
-            const uint32_t i = p.slot[id];
-            particles[fill[cell_of(p, g, i)]++] = i;
-        }
+        p.in_id_order([&](size_t, size_t i) { particles[fill[cell_of(p, g, i)]++] = static_cast<uint32_t>(i); });
     }
     static size_t cell_of(const Particles &p, const Grid &g, size_t i) {
         const double *xi = &p.x[3 * i];
@@ -241,6 +238,7 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
         history_set.assign(entry.size(), 0);
         for (const CarriedHistory &c : carried_) {
             // the pair is listed under its lower storage index, if it still is
+            if (!p.live(c.lo) || !p.live(c.hi)) continue; // removed since
             const uint32_t a = p.slot[static_cast<size_t>(c.lo)], b = p.slot[static_cast<size_t>(c.hi)];
             const uint32_t i = std::min(a, b), j = std::max(a, b);
             const double sign = i == a ? 1.0 : -1.0; // the carried shear goes with x_lo - x_hi

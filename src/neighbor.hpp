@@ -69,6 +69,15 @@ public:
             history_set_[it->entry] = it->set;
         }
     }
+    // The entry of the listed pair of storage indices i < j, or size() if the pair is
+    // not listed. Its history is history()[3 * entry], when history is kept.
+    size_t find(uint32_t i, uint32_t j) const {
+        if (i < rows())
+            for (uint32_t e = row_start_[i]; e < row_start_[i + 1]; ++e)
+                if (partner(entry_[e]) == j) return e;
+        return size();
+    }
+    const double *history() const { return history_.empty() ? nullptr : history_.data(); }
     // Image shift vectors (3 doubles per code) for the box of the last build.
     const double *shift(uint32_t code) const { return shift_[code]; }
 

@@ -9,6 +9,7 @@
 #include "contact.hpp"
 #include "neighbor.hpp"
 #include "particles.hpp"
+#include "tracking.hpp"
 
 namespace gran {
 
@@ -18,10 +19,12 @@ namespace gran {
 // first, so that the change can be undone.
 // The kernel is a template so that each model's loop is compiled without per-pair
 // branching on the model. (A branch-free pass that first marks touching pairs was
-// measured slower: the touching test predicts well.)
-template <gran_model M>
+// measured slower: the touching test predicts well.) With Track, every contact is
+// recorded in the tracker as well.
+template <gran_model M, bool Track = false>
 inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams kp,
-                          std::vector<SavedHistory> *saved) {
+                          std::vector<SavedHistory> *saved, Tracker *tracker = nullptr,
+                          const LawConstants *constants = nullptr) {
     const double *x = p.x.data(), *v = p.v.data(), *w = p.omega.data();
     const double *radius = p.radius.data(), *mass = p.mass.data();
     const unsigned char *frozen = p.frozen.data();
@@ -78,8 +81,12 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
             if (frozen[j]) meff = mass[i];
 
             double fij[3], tor[3];
-            contact_force<M>(kp, del, rsq, radi, radj, &v[3 * i], &v[3 * j], &w[3 * i],
-                             &w[3 * j], meff, shear, fij, tor);
+            ContactParts parts;
+            contact_force<M, Body::particle, Track>(kp, del, rsq, radi, radj, &v[3 * i], &v[3 * j],
+                                                    &w[3 * i], &w[3 * j], meff, shear, fij, tor,
+                                                    &parts);
+            if constexpr (Track)
+                tracker->add_pair(p, i, j, del, std::sqrt(rsq), fij, tor, shear, parts, *constants);
             if constexpr (M != GRAN_HOOKE)
                 if (saved && !std::equal(shear, shear + 3, before.shear)) saved->push_back(before);
             for (int k = 0; k < 3; ++k) {

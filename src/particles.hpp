@@ -1,8 +1,8 @@
 // Particle storage, structure of arrays. Vectors are 3 consecutive doubles per
 // particle. Storage is kept in spatial (cell) order for locality; slot maps a
 // particle id to its storage index, so that the C API can read and write in
-// ascending id order whatever the storage order is. Ids are dense (0, 1, 2, ...
-// in insertion order) and never reused.
+// ascending id order whatever the storage order is. Ids count up in insertion
+// order and are never reused; a removed particle's id keeps a slot marked kNoSlot.
 #pragma once
 
 #include <algorithm>
@@ -17,13 +17,34 @@ struct Particles {
     std::vector<double> radius, mass;
     std::vector<int64_t> id;
     std::vector<int32_t> image; // 3 per particle
+    std::vector<int32_t> type;
     std::vector<unsigned char> frozen;
-    std::vector<uint32_t> slot; // slot[id] = storage index
+    // Held external force and torque, 6 per particle, or empty when none is set.
+    std::vector<double> external;
+    // Shear history of each particle-wall contact, 3 per particle and wall.
+    std::vector<double> wall_shear;
+    size_t walls = 0;
+    std::vector<uint32_t> slot; // slot[id] = storage index, for every id ever given
+
+    static constexpr uint32_t kNoSlot = UINT32_MAX;
 
     size_t size() const { return radius.size(); }
+    int64_t next_id() const { return static_cast<int64_t>(slot.size()); }
+    bool live(int64_t i) const {
+        return i >= 0 && static_cast<uint64_t>(i) < slot.size() && slot[static_cast<size_t>(i)] != kNoSlot;
+    }
 
-    // Grow every array to n particles with exactly that capacity: a granular
-    // system's memory budget has no room for geometric over-allocation.
+    // Call f(k, i) for the particles in ascending id order: k counts them from 0 and
+    // i is the storage index.
+    template <class F> void in_id_order(F &&f) const {
+        size_t k = 0;
+        for (const uint32_t i : slot)
+            if (i != kNoSlot) f(k++, static_cast<size_t>(i));
+    }
+
+    // Grow (or shrink) every per-particle array to n particles, with exactly that
+    // capacity when growing: a granular system's memory budget has no room for
+    // geometric over-allocation. The id-to-slot map is the caller's.
     void resize(size_t n) {
         grow(x, 3 * n);
         grow(v, 3 * n);
@@ -34,22 +55,36 @@ struct Particles {
         grow(mass, n);
         grow(id, n);
         grow(image, 3 * n);
+        grow(type, n);
         grow(frozen, n);
-        grow(slot, n);
+        if (!external.empty()) grow(external, 6 * n);
+        grow(wall_shear, 3 * walls * n);
+    }
+
+    // Give every particle room for one more wall's history, zero.
+    void add_wall() {
+        std::vector<double> shear(3 * (walls + 1) * size(), 0.0);
+        for (size_t i = 0; i < size(); ++i)
+            std::copy(&wall_shear[3 * walls * i], &wall_shear[3 * walls * (i + 1)],
+                      &shear[3 * (walls + 1) * i]);
+        wall_shear.swap(shear);
+        ++walls;
     }
 
     // Copy a per-particle field out in ascending id order (stride values each).
     template <class T>
     void gather(const std::vector<T> &field, size_t stride, T *out) const {
-        for (size_t k = 0; k < slot.size(); ++k)
-            for (size_t d = 0; d < stride; ++d) out[stride * k + d] = field[stride * slot[k] + d];
+        in_id_order([&](size_t k, size_t i) {
+            for (size_t d = 0; d < stride; ++d) out[stride * k + d] = field[stride * i + d];
+        });
     }
 
     // Write a per-particle field from values given in ascending id order.
     template <class T>
     void scatter(std::vector<T> &field, size_t stride, const T *in) {
-        for (size_t k = 0; k < slot.size(); ++k)
-            for (size_t d = 0; d < stride; ++d) field[stride * slot[k] + d] = in[stride * k + d];
+        in_id_order([&](size_t k, size_t i) {
+            for (size_t d = 0; d < stride; ++d) field[stride * i + d] = in[stride * k + d];
+        });
     }
 
     // Reorder storage: new index k holds what index order[k] held. Works in place
@@ -57,16 +92,23 @@ struct Particles {
     // nothing can fail halfway.
     void permute(const std::vector<uint32_t> &order) {
         std::vector<unsigned char> done(order.size());
-        permute_field(x, 3, order, done);
-        permute_field(v, 3, order, done);
-        permute_field(omega, 3, order, done);
-        permute_field(force, 3, order, done);
-        permute_field(torque, 3, order, done);
-        permute_field(radius, 1, order, done);
-        permute_field(mass, 1, order, done);
-        permute_field(id, 1, order, done);
-        permute_field(image, 3, order, done);
-        permute_field(frozen, 1, order, done);
+        std::vector<double> scratch(std::max<size_t>(6, 3 * walls)); // one cycle's start
+        permute_field(x, 3, order, done, scratch.data());
+        permute_field(v, 3, order, done, scratch.data());
+        permute_field(omega, 3, order, done, scratch.data());
+        permute_field(force, 3, order, done, scratch.data());
+        permute_field(torque, 3, order, done, scratch.data());
+        permute_field(radius, 1, order, done, scratch.data());
+        permute_field(mass, 1, order, done, scratch.data());
+        int64_t id_scratch[1];
+        int32_t int_scratch[3];
+        unsigned char flag_scratch[1];
+        permute_field(id, 1, order, done, id_scratch);
+        permute_field(image, 3, order, done, int_scratch);
+        permute_field(type, 1, order, done, int_scratch);
+        permute_field(frozen, 1, order, done, flag_scratch);
+        if (!external.empty()) permute_field(external, 6, order, done, scratch.data());
+        if (walls) permute_field(wall_shear, 3 * walls, order, done, scratch.data());
         for (size_t k = 0; k < order.size(); ++k) slot[static_cast<size_t>(id[k])] = static_cast<uint32_t>(k);
     }
 
@@ -77,11 +119,10 @@ private:
     }
     template <class T>
     static void permute_field(std::vector<T> &a, size_t stride, const std::vector<uint32_t> &order,
-                              std::vector<unsigned char> &done) {
+                              std::vector<unsigned char> &done, T *saved) {
         std::fill(done.begin(), done.end(), 0);
         for (size_t start = 0; start < order.size(); ++start) {
             if (done[start]) continue;
-            T saved[3];
             std::copy(&a[stride * start], &a[stride * start] + stride, saved);
             size_t k = start;
             for (; order[k] != start; k = order[k]) {

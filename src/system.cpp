@@ -115,7 +115,13 @@ void System::add_particles(size_t n, const double *x, const double *v, const dou
         p_.resize(old_n); // shrinking never allocates: back to the old state
         throw;
     }
-    const int64_t first_id = static_cast<int64_t>(old_n); // ids are dense
+    try {
+        p_.slot.reserve(p_.slot.size() + n);
+    } catch (...) {
+        p_.resize(old_n);
+        throw;
+    }
+    const int64_t first_id = p_.next_id();
     for (size_t k = 0; k < n; ++k) {
         const size_t i = old_n + k;
         for (int a = 0; a < 3; ++a) {
@@ -127,7 +133,7 @@ void System::add_particles(size_t n, const double *x, const double *v, const dou
         p_.radius[i] = radius[k];
         p_.mass[i] = masses[k];
         p_.id[i] = first_id + static_cast<int64_t>(k);
-        p_.slot[static_cast<size_t>(p_.id[i])] = static_cast<uint32_t>(i);
+        p_.slot.push_back(static_cast<uint32_t>(i));
         if (ids) ids[k] = p_.id[i];
     }
     needs_setup_ = true;
@@ -141,11 +147,12 @@ void System::require_room(size_t n) const {
 }
 
 size_t System::index_of(int64_t id) const {
-    if (id < 0 || static_cast<uint64_t>(id) >= p_.slot.size())
-        fail(GRAN_ERR_RANGE, "no particle has id " + std::to_string(id) +
-                                 (p_.slot.empty() ? std::string(" (there are no particles)")
-                                                  : " (ids are 0 to " +
-                                                        std::to_string(p_.slot.size() - 1) + ")"));
+    if (!p_.live(id)) {
+        std::string why = " (there are no particles)";
+        if (id >= 0 && id < p_.next_id()) why = " (it was removed)";
+        else if (p_.size() > 0) why = " (ids given so far are 0 to " + std::to_string(p_.next_id() - 1) + ")";
+        fail(GRAN_ERR_RANGE, "no particle has id " + std::to_string(id) + why);
+    }
     return p_.slot[static_cast<size_t>(id)];
 }
 
@@ -169,13 +176,14 @@ void System::set_positions(const double *x) {
 }
 
 void System::require_still(const double *values, const char *what) const {
-    for (size_t id = 0; id < p_.size(); ++id)
-        for (int k = 0; k < 3; ++k)
-            if (p_.frozen[p_.slot[id]] && values[3 * id + k] != 0.0)
-                fail(GRAN_ERR_INVALID, std::string(what) + "[" + std::to_string(3 * id + k) +
-                                           "] = " + num(values[3 * id + k]) + " but particle " +
-                                           std::to_string(id) +
+    p_.in_id_order([&](size_t k, size_t i) {
+        for (int d = 0; d < 3; ++d)
+            if (p_.frozen[i] && values[3 * k + d] != 0.0)
+                fail(GRAN_ERR_INVALID, std::string(what) + "[" + std::to_string(3 * k + d) +
+                                           "] = " + num(values[3 * k + d]) + " but particle " +
+                                           std::to_string(p_.id[i]) +
                                            " is frozen; give frozen particles 0");
+    });
 }
 
 void System::set_velocities(const double *v) {
@@ -215,29 +223,89 @@ void System::rebuild_neighbors(bool reorder) {
     neighbors_.build(p_, box_, skin_, law_.has_history());
 }
 
-void System::compute_forces(bool shear_update, std::vector<SavedHistory> *saved) {
-    std::fill(p_.force.begin(), p_.force.end(), 0.0);
-    std::fill(p_.torque.begin(), p_.torque.end(), 0.0);
-    const KernelParams kp{law_.kn,      law_.kt(),          law_.gamma_n, law_.gamma_t(),
-                          law_.xmu,     dt_,                law_.limit_damping, shear_update};
+template <bool Track>
+void System::pair_dispatch(const KernelParams &kp, std::vector<SavedHistory> *saved) {
+    const LawConstants constants{law_.model, law_.kn, law_.kt()};
+    Tracker *t = Track ? &tracker_ : nullptr;
     switch (law_.model) {
-    case GRAN_HOOKE: contacts_ = pair_forces<GRAN_HOOKE>(p_, neighbors_, kp, saved); break;
+    case GRAN_HOOKE:
+        contacts_ = pair_forces<GRAN_HOOKE, Track>(p_, neighbors_, kp, saved, t, &constants);
+        break;
     case GRAN_HOOKE_HISTORY:
-        contacts_ = pair_forces<GRAN_HOOKE_HISTORY>(p_, neighbors_, kp, saved);
+        contacts_ = pair_forces<GRAN_HOOKE_HISTORY, Track>(p_, neighbors_, kp, saved, t, &constants);
         break;
     case GRAN_HERTZ_HISTORY:
-        contacts_ = pair_forces<GRAN_HERTZ_HISTORY>(p_, neighbors_, kp, saved);
+        contacts_ = pair_forces<GRAN_HERTZ_HISTORY, Track>(p_, neighbors_, kp, saved, t, &constants);
         break;
-    case GRAN_HERTZIAN: contacts_ = pair_forces<GRAN_HERTZIAN>(p_, neighbors_, kp, saved); break;
+    case GRAN_HERTZIAN:
+        contacts_ = pair_forces<GRAN_HERTZIAN, Track>(p_, neighbors_, kp, saved, t, &constants);
+        break;
     }
-    // gravity after contacts (fix gravity); frozen particles report nothing (fix freeze)
+}
+
+int System::compute_forces(bool shear_update, std::vector<SavedHistory> *saved, double t) {
+    std::fill(p_.force.begin(), p_.force.end(), 0.0);
+    std::fill(p_.torque.begin(), p_.torque.end(), 0.0);
     const size_t n = p_.size();
+    if (tracking_) tracker_.begin(n);
+    const KernelParams kp = law_.kernel_params(dt_, shear_update);
+    tracking_ ? pair_dispatch<true>(kp, saved) : pair_dispatch<false>(kp, saved);
+    wall_contacts_ = 0;
+    for (size_t w = 0; w < walls_.size(); ++w)
+        wall_contacts_ += wall_forces(walls_[w], w, p_, law_, dt_, shear_update, t,
+                                      tracking_ ? &tracker_ : nullptr);
+    // gravity after contacts (fix gravity), then held external forces
     for (size_t i = 0; i < n; ++i)
-        for (int k = 0; k < 3; ++k) {
-            const double total = p_.force[3 * i + k] + p_.mass[i] * gravity_[k];
-            p_.force[3 * i + k] = p_.frozen[i] ? 0.0 : total;
-            p_.torque[3 * i + k] = p_.frozen[i] ? 0.0 : p_.torque[3 * i + k];
+        for (int k = 0; k < 3; ++k) p_.force[3 * i + k] += p_.mass[i] * gravity_[k];
+    if (!p_.external.empty()) {
+        for (size_t i = 0; i < n; ++i)
+            for (int k = 0; k < 3; ++k) {
+                p_.force[3 * i + k] += p_.external[6 * i + k];
+                p_.torque[3 * i + k] += p_.external[6 * i + 3 + k];
+            }
+        if (tracking_)
+            for (size_t i = 0; i < n; ++i)
+                for (int k = 0; k < 3; ++k) {
+                    tracker_.channels().f_ext[3 * i + k] = p_.external[6 * i + k];
+                    tracker_.channels().t_ext[3 * i + k] = p_.external[6 * i + 3 + k];
+                }
+    }
+    int verdict = 0;
+    if (callback_) {
+        in_callback_ = true;
+        try {
+            verdict = callback_();
+        } catch (...) {
+            in_callback_ = false;
+            throw;
         }
+        in_callback_ = false;
+    }
+    // frozen particles report nothing (fix freeze)
+    for (size_t i = 0; i < n; ++i)
+        if (p_.frozen[i])
+            for (int k = 0; k < 3; ++k) p_.force[3 * i + k] = p_.torque[3 * i + k] = 0.0;
+    return verdict;
+}
+
+void System::require_in_callback() const {
+    if (!in_callback_)
+        fail(GRAN_ERR_STATE, "gran_add_forces may only be called from the post-force callback; "
+                             "use gran_set_external to hold forces between steps");
+}
+
+void System::add_forces(const double *f, const double *torque) {
+    require_in_callback();
+    p_.in_id_order([&](size_t k, size_t i) {
+        for (int d = 0; d < 3; ++d) {
+            if (f) p_.force[3 * i + d] += f[3 * k + d];
+            if (torque) p_.torque[3 * i + d] += torque[3 * k + d];
+            if (tracking_) {
+                if (f) tracker_.channels().f_ext[3 * i + d] += f[3 * k + d];
+                if (torque) tracker_.channels().t_ext[3 * i + d] += torque[3 * k + d];
+            }
+        }
+    });
 }
 
 void System::check_stable() const { report_unstable(verlet_.first_unstable(p_, 0.5 * skin_)); }
@@ -260,32 +328,53 @@ void System::report_unstable(size_t i) const {
              std::to_string(step_) + "); use a smaller timestep or a larger skin");
 }
 
+void System::setup() {
+    // As LAMMPS's setup: a fresh list, and forces without advancing shear history.
+    // If the first step is then refused, forces, history and records are put back,
+    // so that the failed call leaves the particles and their contacts as they were.
+    rebuild_neighbors(true);
+    std::vector<double> force(p_.force), torque(p_.torque), wall_shear(p_.wall_shear);
+    std::vector<Wall> walls(walls_);
+    const size_t contacts = contacts_, wall_contacts = wall_contacts_;
+    Tracker tracked;
+    if (tracking_) tracked = tracker_;
+    std::vector<SavedHistory> saved;
+    try {
+        apply_pending_history();
+        if (const int verdict = compute_forces(false, &saved, time_))
+            fail(GRAN_ERR_CALLBACK, "the post-force callback returned " + std::to_string(verdict) +
+                                        " in the setup evaluation; no step was taken");
+        check_stable();
+    } catch (...) {
+        p_.force.swap(force);
+        p_.torque.swap(torque);
+        p_.wall_shear.swap(wall_shear);
+        walls_.swap(walls);
+        contacts_ = contacts;
+        wall_contacts_ = wall_contacts;
+        if (tracking_) tracker_.swap(tracked);
+        neighbors_.restore(saved);
+        throw;
+    }
+    pending_history_.clear();
+    if (tracking_) ledger_.evaluated(p_, box_, gravity_, tracker_, true);
+    needs_setup_ = false;
+}
+
 void System::step(int64_t nsteps) {
     require_ready();
     if (nsteps == 0) return;
-    if (needs_setup_) {
-        // As LAMMPS's setup: a fresh list, and forces without advancing shear history.
-        // If the first step is then refused, forces and history are put back, so that
-        // the failed call leaves the particles and their contacts as they were.
-        rebuild_neighbors(true);
-        std::vector<double> force(p_.force), torque(p_.torque);
-        const size_t contacts = contacts_;
-        std::vector<SavedHistory> saved;
-        try {
-            compute_forces(false, &saved);
-            check_stable();
-        } catch (...) {
-            p_.force.swap(force);
-            p_.torque.swap(torque);
-            contacts_ = contacts;
-            neighbors_.restore(saved);
-            throw;
+    // however the call ends, the budget learns where it left the system
+    struct BookEnd {
+        System &s;
+        ~BookEnd() {
+            if (s.tracking_ && s.tracker_.evaluated()) s.ledger_.stepped(s.p_, s.box_, s.gravity_, s.tracker_);
         }
-        needs_setup_ = false;
-    } else {
-        check_stable();
-    }
+    } book_end{*this};
+    if (needs_setup_) setup();
+    else check_stable();
     for (int64_t s = 0; s < nsteps; ++s) {
+        if (tracking_) ledger_.half_kick(p_, verlet_, tracker_, dt_);
         verlet_.initial(p_);
         // Reordering on a fixed schedule, not at rebuilds, keeps the order of summation
         // independent of the skin (results are bitwise the same on open axes; on
@@ -306,11 +395,19 @@ void System::step(int64_t nsteps) {
                 throw;
             }
         }
-        compute_forces(true, nullptr);
+        const int verdict = compute_forces(true, nullptr, time_ + dt_);
+        if (tracking_) {
+            ledger_.evaluated(p_, box_, gravity_, tracker_, false);
+            ledger_.half_kick(p_, verlet_, tracker_, dt_);
+        }
         // the second half kick checks the next step's first one as it goes
         const size_t unstable = verlet_.final(p_, 0.5 * skin_);
         ++step_;
         time_ += dt_;
+        if (verdict)
+            fail(GRAN_ERR_CALLBACK, "the post-force callback returned " + std::to_string(verdict) +
+                                        " in step " + std::to_string(step_) +
+                                        ", which was completed; the call stopped there");
         // after the call's last step, only a non-finite value is this call's to
         // report; a step that would be too long is refused by the next call
         if (unstable != p_.size()) s + 1 < nsteps ? report_unstable(unstable) : report_nonfinite();
@@ -335,6 +432,190 @@ void System::energy(double &translational, double &rotational) const {
         }
         translational += 0.5 * p_.mass[i] * vv;
         rotational += 0.5 * 0.4 * p_.mass[i] * p_.radius[i] * p_.radius[i] * ww;
+    }
+}
+
+} // namespace gran
+
+namespace gran {
+
+void System::require_mutable() const {
+    if (in_callback_)
+        fail(GRAN_ERR_STATE, "this call changes the system and is not allowed from the "
+                             "post-force callback; only getters and gran_add_forces are");
+}
+
+// ---- walls ---------------------------------------------------------------------------
+
+size_t System::add_wall(const Wall &wall) {
+    walls_.reserve(walls_.size() + 1);
+    p_.add_wall(); // the only step that can fail after the reservation
+    walls_.push_back(wall);
+    needs_setup_ = true;
+    return walls_.size() - 1;
+}
+
+const Wall &System::wall(int id) const {
+    if (id < 0 || static_cast<size_t>(id) >= walls_.size())
+        fail(GRAN_ERR_RANGE, "no wall has id " + std::to_string(id) +
+                                 (walls_.empty() ? std::string(" (there are no walls)")
+                                                 : " (wall ids are 0 to " +
+                                                       std::to_string(walls_.size() - 1) + ")"));
+    return walls_[static_cast<size_t>(id)];
+}
+
+Wall &System::wall(int id) { return const_cast<Wall &>(static_cast<const System *>(this)->wall(id)); }
+
+void System::set_wall_law(int id, gran_model model, double kn, double gamma_n, double xmu,
+                          int dampflag) {
+    Wall &w = wall(id);
+    const bool had_history = (w.own_law ? w.law : law_).has_history();
+    w.own_law = true;
+    w.law = ContactLaw();
+    w.law.model = model;
+    w.law.kn = kn;
+    w.law.gamma_n = gamma_n;
+    w.law.xmu = xmu;
+    w.law.dampflag = dampflag;
+    w.law.defined = true;
+    if (had_history != w.law.has_history())
+        for (size_t i = 0; i < p_.size(); ++i)
+            std::fill_n(&p_.wall_shear[3 * (p_.walls * i + static_cast<size_t>(id))], 3, 0.0);
+    needs_setup_ = true;
+}
+
+void System::set_wall_tangential(int id, double kt, double gamma_t) {
+    Wall &w = wall(id);
+    if (!w.own_law)
+        fail(GRAN_ERR_STATE, "wall " + std::to_string(id) +
+                                 " follows the pair style; give it its own with "
+                                 "gran_set_wall_pair_style before overriding kt and gamma_t");
+    w.law.tangential_override = true;
+    w.law.kt_override = kt;
+    w.law.gamma_t_override = gamma_t;
+    needs_setup_ = true;
+}
+
+void System::set_wall_wiggle(int id, int axis, double amplitude, double period) {
+    wall(id).set_wiggle(time_, axis, amplitude, period);
+    needs_setup_ = true;
+}
+
+void System::set_wall_shear(int id, int axis, double velocity) {
+    Wall &w = wall(id);
+    const bool plane = w.shape == Wall::Shape::plane;
+    if (plane ? axis == w.axis : axis != w.axis)
+        fail(GRAN_ERR_INVALID,
+             "axis = " + std::to_string(axis) + ": wall " + std::to_string(id) + " is a " +
+                 (plane ? "plane normal to " : "cylinder along ") + axis_name(w.axis) +
+                 (plane ? ", which shears along the other two axes"
+                        : ", which shears by turning about its own axis (pass " +
+                              std::to_string(w.axis) + ")"));
+    w.shear_axis = velocity != 0.0 ? axis : -1;
+    w.shear_speed = velocity;
+    needs_setup_ = true;
+}
+
+// ---- external forces, callback -------------------------------------------------------
+
+void System::set_external(const double *f, const double *torque) {
+    const size_t n = p_.size();
+    std::vector<double> held(6 * n, 0.0);
+    std::vector<double> by_id(6 * n, 0.0);
+    for (size_t k = 0; k < n; ++k)
+        for (int d = 0; d < 3; ++d) {
+            by_id[6 * k + d] = f ? f[3 * k + d] : 0.0;
+            by_id[6 * k + 3 + d] = torque ? torque[3 * k + d] : 0.0;
+        }
+    p_.external.swap(held);
+    p_.scatter(p_.external, 6, by_id.data());
+    needs_setup_ = true;
+}
+
+void System::clear_external() {
+    std::vector<double>().swap(p_.external);
+    needs_setup_ = true;
+}
+
+void System::set_post_force_callback(std::function<int()> callback) {
+    callback_.swap(callback);
+    needs_setup_ = true;
+}
+
+// ---- tracking --------------------------------------------------------------------------
+
+void System::track_contacts(bool on) {
+    tracking_ = on;
+    tracker_ = Tracker();
+    ledger_.start();
+    needs_setup_ = true;
+}
+
+const Tracker &System::tracked() const {
+    if (!tracking_)
+        fail(GRAN_ERR_STATE, "contact tracking is off; call gran_track_contacts(sys, 1) "
+                             "before stepping");
+    if (!tracker_.evaluated())
+        fail(GRAN_ERR_STATE, "no force evaluation since contact tracking was turned on; "
+                             "call gran_step first");
+    return tracker_;
+}
+
+void System::contact_history(size_t i, size_t j, double shear[3]) const {
+    const int64_t a = p_.id[i], b = p_.id[j];
+    const double sign = a < b ? 1.0 : -1.0; // pending values go with x_lo - x_hi
+    for (const PendingHistory &h : pending_history_)
+        if (h.lo == std::min(a, b) && h.hi == std::max(a, b)) {
+            for (int k = 0; k < 3; ++k) shear[k] = sign * h.shear[k];
+            return;
+        }
+    std::fill_n(shear, 3, 0.0);
+    const uint32_t lo = static_cast<uint32_t>(std::min(i, j)), hi = static_cast<uint32_t>(std::max(i, j));
+    const size_t e = neighbors_.find(lo, hi);
+    if (e == neighbors_.size() || !neighbors_.history()) return;
+    const double list_sign = i < j ? 1.0 : -1.0; // listed with x_lo - x_hi of storage
+    for (int k = 0; k < 3; ++k) shear[k] = list_sign * neighbors_.history()[3 * e + k];
+}
+
+void System::set_contact_history(size_t i, size_t j, const double shear[3]) {
+    if (!law_.has_history())
+        fail(GRAN_ERR_STATE, std::string("the pair style ") + gran_model_name(law_.model) +
+                                 " keeps no shear history");
+    const int64_t a = p_.id[i], b = p_.id[j];
+    const double sign = a < b ? 1.0 : -1.0;
+    PendingHistory h{std::min(a, b), std::max(a, b), {sign * shear[0], sign * shear[1], sign * shear[2]}};
+    auto same = std::find_if(pending_history_.begin(), pending_history_.end(),
+                             [&](const PendingHistory &o) { return o.lo == h.lo && o.hi == h.hi; });
+    if (same != pending_history_.end()) *same = h;
+    else pending_history_.push_back(h);
+    needs_setup_ = true;
+}
+
+void System::apply_pending_history() {
+    double *history = neighbors_.history();
+    unsigned char *set = neighbors_.history_set();
+    if (!history) return;
+    for (const PendingHistory &h : pending_history_) {
+        if (!p_.live(h.lo) || !p_.live(h.hi)) continue;
+        const uint32_t a = p_.slot[static_cast<size_t>(h.lo)], b = p_.slot[static_cast<size_t>(h.hi)];
+        const size_t e = neighbors_.find(std::min(a, b), std::max(a, b));
+        if (e == neighbors_.size()) continue; // too far apart to touch: nothing to keep
+        const double sign = a < b ? 1.0 : -1.0;
+        for (int k = 0; k < 3; ++k) history[3 * e + k] = sign * h.shear[k];
+        set[e] = 1;
+    }
+}
+
+void System::energy_budget(gran_energy &e) const { ledger_.report(p_, box_, gravity_, tracked(), e); }
+
+void System::stress(double s[6]) const {
+    const Tracker &t = tracked();
+    const int a[6] = {0, 1, 2, 0, 0, 1}, b[6] = {0, 1, 2, 1, 2, 2};
+    const double volume = box_.length(0) * box_.length(1) * box_.length(2);
+    for (int k = 0; k < 6; ++k) {
+        double kinetic = 0.0;
+        for (size_t i = 0; i < p_.size(); ++i) kinetic += p_.mass[i] * p_.v[3 * i + a[k]] * p_.v[3 * i + b[k]];
+        s[k] = (kinetic + t.sums().virial[k]) / volume;
     }
 }
 

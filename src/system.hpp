@@ -6,12 +6,16 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
+#include <vector>
 
 #include "box.hpp"
 #include "contact.hpp"
 #include "integrator.hpp"
 #include "neighbor.hpp"
 #include "particles.hpp"
+#include "tracking.hpp"
+#include "walls.hpp"
 
 namespace gran {
 
@@ -35,6 +39,48 @@ public:
 
     void step(int64_t nsteps);
 
+    // Walls (see walls.hpp). Arguments are checked by the caller, ids by wall().
+    size_t add_wall(const Wall &wall);
+    Wall &wall(int id);
+    const Wall &wall(int id) const;
+    size_t wall_count() const { return walls_.size(); }
+    void set_wall_law(int id, gran_model model, double kn, double gamma_n, double xmu, int dampflag);
+    void set_wall_tangential(int id, double kt, double gamma_t);
+    void set_wall_wiggle(int id, int axis, double amplitude, double period);
+    void set_wall_shear(int id, int axis, double velocity);
+
+    // Insertion and removal; indices are storage indices.
+    void insert_random(const double lo[3], const double hi[3], size_t n, double rmin, double rmax,
+                       double density, const double *v, uint64_t seed, int64_t *ids,
+                       size_t *inserted);
+    void remove(const std::vector<size_t> &indices);
+    void set_types(const int32_t *types);
+    // Returns how many particles have the type.
+    size_t set_frozen_type(int32_t type, bool frozen);
+
+    // External forces (6 per particle in id order: force, torque) and the callback.
+    void set_external(const double *f, const double *torque);
+    void clear_external();
+    void set_post_force_callback(std::function<int()> callback);
+    void add_forces(const double *f, const double *torque);
+    // Throws GRAN_ERR_STATE from inside the post-force callback.
+    void require_mutable() const;
+    // Throws GRAN_ERR_STATE outside it.
+    void require_in_callback() const;
+
+    // Contact tracking, history, energy and stress.
+    void track_contacts(bool on);
+    // Throws GRAN_ERR_STATE unless contacts have been tracked at an evaluation.
+    const Tracker &tracked() const;
+    // Shear of the pair (i, j) oriented with x_i - x_j (storage indices).
+    void contact_history(size_t i, size_t j, double shear[3]) const;
+    void set_contact_history(size_t i, size_t j, const double shear[3]);
+    void wall_history(size_t i, int wall, double shear[3]) const;
+    void set_wall_history(size_t i, int wall, const double shear[3]);
+    void energy_budget(gran_energy &e) const;
+    void stress(double s[6]) const;
+    bool has_history() const { return law_.has_history(); }
+
     // Throws GRAN_ERR_RANGE unless n more particles fit.
     void require_room(size_t n) const;
     // Throws GRAN_ERR_RANGE for an id that names no particle.
@@ -57,9 +103,15 @@ private:
     // Wrap, rebuild the list; with reorder, first put storage in cell order (the
     // setup evaluation always does, which also prepares the integrator).
     void rebuild_neighbors(bool reorder);
-    // Contact forces plus gravity, from zero; with saved, history
-    // changed on the way is recorded there (see pair_forces).
-    void compute_forces(bool shear_update, std::vector<SavedHistory> *saved);
+    // Contact forces plus gravity and external forces at time t, from zero; with
+    // saved, history changed on the way is recorded there (see pair_forces). Then the
+    // callback; returns what it returned (0 without one).
+    int compute_forces(bool shear_update, std::vector<SavedHistory> *saved, double t);
+    template <bool Track> void pair_dispatch(const KernelParams &kp, std::vector<SavedHistory> *saved);
+    // The setup evaluation with which a gran_step call begins after a change of
+    // state; if it fails, everything it changed is put back.
+    void setup();
+    void apply_pending_history();
     // Throws GRAN_ERR_UNSTABLE unless the next step is safe to take.
     void check_stable() const;
     // Throws GRAN_ERR_UNSTABLE for particle i (none when i == size()), naming a
@@ -81,7 +133,20 @@ private:
     double gravity_[3] = {0, 0, 0};
     int64_t step_ = 0;
     double time_ = 0.0;
-    size_t contacts_ = 0;
+    size_t contacts_ = 0, wall_contacts_ = 0;
+    std::vector<Wall> walls_;
+    bool tracking_ = false;
+    Tracker tracker_;
+    EnergyLedger ledger_;
+    std::function<int()> callback_;
+    bool in_callback_ = false;
+    // Pair histories set by the caller, for the next setup: ids lo < hi, shear
+    // oriented with x_lo - x_hi.
+    struct PendingHistory {
+        int64_t lo, hi;
+        double shear[3];
+    };
+    std::vector<PendingHistory> pending_history_;
     // Set by every change of state: the next step starts with a setup evaluation.
     bool needs_setup_ = true;
 };

@@ -370,7 +370,7 @@ static void test_last_error_is_empty_after_success(void **state) {
 static void test_status_string_of_every_status(void **state) {
     int a, b;
     (void)state;
-    for (a = GRAN_OK; a <= GRAN_ERR_INTERNAL; ++a) {
+    for (a = GRAN_OK; a <= GRAN_ERR_CALLBACK; ++a) {
         const char *s = gran_status_string((gran_status)a);
         assert_non_null(s);
         assert_true(strlen(s) > 0);
@@ -379,7 +379,7 @@ static void test_status_string_of_every_status(void **state) {
             assert_string_not_equal(s, gran_status_string((gran_status)b));
     }
     assert_string_equal(gran_status_string(GRAN_OK), "ok");
-    assert_string_equal(gran_status_string((gran_status)(GRAN_ERR_INTERNAL + 1)),
+    assert_string_equal(gran_status_string((gran_status)(GRAN_ERR_CALLBACK + 1)),
                         "unknown status");
     assert_string_equal(gran_status_string((gran_status)-1), "unknown status");
     assert_string_equal(gran_status_string((gran_status)1000), "unknown status");
