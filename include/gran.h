@@ -1046,6 +1046,11 @@ typedef struct gran_energy {
     double dissipated_normal;      /**< Cumulative, by normal damping. */
     double dissipated_tangential;  /**< Cumulative, by tangential damping. */
     double dissipated_sliding;     /**< Cumulative, by Coulomb sliding. */
+    double dissipated_numerical;   /**< Cumulative energy the discrete contact springs took
+                                        from the particles beyond what they store: the
+                                        timestep's error (through contact onsets and the
+                                        first-order shear update). Shrinks with dt; may be
+                                        negative. */
     double work_walls;             /**< Cumulative work done on particles by moving walls. */
     double work_external;          /**< Cumulative work of gran_set_external() and
                                         gran_add_forces() forces and torques. */

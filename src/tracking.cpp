@@ -19,7 +19,8 @@ void add_to(std::vector<double> &channel, size_t i, double s, const double v[3])
 } // namespace
 
 void Channels::reset(size_t n) {
-    for (std::vector<double> *c : {&f_damp_n, &f_damp_t, &t_damp_t, &f_slide, &t_slide, &f_ext, &t_ext})
+    for (std::vector<double> *c :
+         {&f_damp_n, &f_damp_t, &t_damp_t, &f_slide, &t_slide, &f_spring, &t_spring, &f_ext, &t_ext})
         c->assign(3 * n, 0.0);
 }
 
@@ -69,6 +70,8 @@ gran_contact &Tracker::record(const Particles &p, size_t i, int64_t j, int32_t k
     std::vector<double> &f_tangential = slides(parts, law) ? channels_.f_slide : channels_.f_damp_t;
     add_to(channels_.f_damp_n, i, 1.0, parts.normal_damping);
     add_to(f_tangential, i, 1.0, parts.tangential_damping);
+    add_to(channels_.f_spring, i, 1.0, parts.normal_elastic);
+    add_to(channels_.f_spring, i, 1.0, parts.tangential_elastic);
     return c;
 }
 
@@ -88,6 +91,10 @@ void Tracker::add_pair(const Particles &p, size_t i, size_t j, const double del[
     add_to(f_tangential, j, -1.0, parts.tangential_damping);
     add_to(t_tangential, i, -radi, parts.tor_damping);
     add_to(t_tangential, j, -radj, parts.tor_damping);
+    add_to(channels_.f_spring, j, -1.0, parts.normal_elastic);
+    add_to(channels_.f_spring, j, -1.0, parts.tangential_elastic);
+    add_to(channels_.t_spring, i, -radi, parts.tor_elastic);
+    add_to(channels_.t_spring, j, -radj, parts.tor_elastic);
     const int a[6] = {0, 1, 2, 0, 0, 1}, b[6] = {0, 1, 2, 1, 2, 2};
     for (int k = 0; k < 6; ++k) sums_.virial[k] += del[a[k]] * fij[b[k]];
 }
@@ -101,11 +108,13 @@ void Tracker::add_wall(const Particles &p, size_t i, size_t w, const double del[
                              shear, parts, law);
     for (int k = 0; k < 3; ++k) c.torque_i[k] = -radi * tor[k];
     add_to(slides(parts, law) ? channels_.t_slide : channels_.t_damp_t, i, -radi, parts.tor_damping);
+    add_to(channels_.t_spring, i, -radi, parts.tor_elastic);
     // the wall's side of the work: F . v_wall, for the whole force and by part
     sums_.wall_power += dot(fij, vwall);
     sums_.wall_power_damp_n += dot(parts.normal_damping, vwall);
     (slides(parts, law) ? sums_.wall_power_slide : sums_.wall_power_damp_t) +=
         dot(parts.tangential_damping, vwall);
+    sums_.wall_power_spring += dot(parts.normal_elastic, vwall) + dot(parts.tangential_elastic, vwall);
 }
 
 void sorted_contacts(const std::vector<gran_contact> &records, gran_contact *out) {
@@ -154,6 +163,7 @@ double EnergyLedger::mechanical(const Particles &p, const Box &box, const double
 
 void EnergyLedger::evaluated(const Particles &p, const Box &box, const double g[3],
                              const Tracker &t, bool setup) {
+    const double elastic = t.sums().elastic_normal + t.sums().elastic_tangential;
     if (setup) {
         // the stored energy before this evaluation's Coulomb cap took its share
         const double now = mechanical(p, box, g, t) + t.sums().sliding_loss;
@@ -164,7 +174,12 @@ void EnergyLedger::evaluated(const Particles &p, const Box &box, const double g[
         } else if (stepped_) {
             injected_ += now - mechanical_end_;
         }
+    } else {
+        // what the springs stored since the last evaluation, beyond the cap's loss,
+        // is what the kicks let them take from the particles (see half_kick)
+        numerical_ -= elastic + t.sums().sliding_loss - elastic_last_;
     }
+    elastic_last_ = elastic;
     slide_ += t.sums().sliding_loss;
 }
 
@@ -172,7 +187,7 @@ void EnergyLedger::half_kick(const Particles &p, const VelocityVerlet &verlet, c
                              double dt) {
     const Channels &c = t.channels();
     const double q = 0.25 * dt;
-    double damp_n = 0, damp_t = 0, slide = 0, external = 0;
+    double damp_n = 0, damp_t = 0, slide = 0, spring = 0, external = 0;
     for (size_t i = 0; i < p.size(); ++i) {
         if (p.frozen[i]) continue;
         double v2[3], w2[3]; // velocity before plus after the kick, as kick() computes it
@@ -184,6 +199,7 @@ void EnergyLedger::half_kick(const Particles &p, const VelocityVerlet &verlet, c
         damp_n += dot(&c.f_damp_n[3 * i], v2);
         damp_t += dot(&c.f_damp_t[3 * i], v2) + dot(&c.t_damp_t[3 * i], w2);
         slide += dot(&c.f_slide[3 * i], v2) + dot(&c.t_slide[3 * i], w2);
+        spring += dot(&c.f_spring[3 * i], v2) + dot(&c.t_spring[3 * i], w2);
         external += dot(&c.f_ext[3 * i], v2) + dot(&c.t_ext[3 * i], w2);
     }
     // dissipation is the work against the relative velocity: the particles' side
@@ -193,6 +209,7 @@ void EnergyLedger::half_kick(const Particles &p, const VelocityVerlet &verlet, c
     damp_n_ += h * s.wall_power_damp_n - q * damp_n;
     damp_t_ += h * s.wall_power_damp_t - q * damp_t;
     slide_ += h * s.wall_power_slide - q * slide;
+    numerical_ += h * s.wall_power_spring - q * spring;
     walls_ += h * s.wall_power;
     external_ += q * external;
 }
@@ -212,13 +229,15 @@ void EnergyLedger::report(const Particles &p, const Box &box, const double g[3],
     e.dissipated_normal = damp_n_;
     e.dissipated_tangential = damp_t_;
     e.dissipated_sliding = slide_;
+    e.dissipated_numerical = numerical_;
     e.work_walls = walls_;
     e.work_external = external_;
     e.injected = injected_;
     e.initial = initial_;
     e.balance_error = e.kinetic_translational + e.kinetic_rotational + e.elastic_normal +
                       e.elastic_tangential + e.gravitational + e.dissipated_normal +
-                      e.dissipated_tangential + e.dissipated_sliding - e.work_walls -
+                      e.dissipated_tangential + e.dissipated_sliding + e.dissipated_numerical -
+                      e.work_walls -
                       e.work_external - (e.initial + e.injected);
 }
 

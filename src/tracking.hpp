@@ -20,6 +20,7 @@ struct Channels {
     std::vector<double> f_damp_n;          // normal damping
     std::vector<double> f_damp_t, t_damp_t; // tangential damping
     std::vector<double> f_slide, t_slide;  // gran/hooke's tangential force at the cap
+    std::vector<double> f_spring, t_spring; // normal and tangential springs
     std::vector<double> f_ext, t_ext;      // external and callback forces
     void reset(size_t n);
 };
@@ -29,7 +30,8 @@ struct EvaluationSums {
     double elastic_normal = 0, elastic_tangential = 0;
     double sliding_loss = 0; // spring energy removed by the Coulomb cap
     // power of the contact forces (all, and by part) against the walls' velocities
-    double wall_power = 0, wall_power_damp_n = 0, wall_power_damp_t = 0, wall_power_slide = 0;
+    double wall_power = 0, wall_power_damp_n = 0, wall_power_damp_t = 0, wall_power_slide = 0,
+           wall_power_spring = 0;
     double virial[6] = {}; // particle pairs: sum of r_a F_b (xx yy zz xy xz yz)
 };
 
@@ -106,7 +108,8 @@ private:
 
     bool started_ = false;
     double initial_ = 0, injected_ = 0, potential_start_ = 0, mechanical_end_ = 0;
-    double damp_n_ = 0, damp_t_ = 0, slide_ = 0, walls_ = 0, external_ = 0;
+    double damp_n_ = 0, damp_t_ = 0, slide_ = 0, numerical_ = 0, walls_ = 0, external_ = 0;
+    double elastic_last_ = 0; // stored in the contacts at the last evaluation
     bool stepped_ = false; // mechanical_end_ is valid
 };
 
