@@ -731,7 +731,8 @@ GRAN_API gran_status gran_get_wall_motion(const gran_system *sys, int wall_id,
  * the system's box; it overlaps no existing particle (periodic images included), no
  * sphere placed before it, and no wall. Radii are uniform in [@p rmin, @p rmax]. Each
  * sphere gets up to 1000 random tries; when one fails that many, the region is taken as
- * full and insertion stops. The result depends only on the arguments and the system's
+ * full and insertion stops; it also stops at the limit of 2^27 particles. The result
+ * depends only on the arguments and the system's
  * state: the same seed gives the same spheres. Expected cost O(n), through a cell grid.
  * @param[in,out] sys      The system; its box must be set.
  * @param[in]      lo       Low corner of the region.
@@ -749,7 +750,6 @@ GRAN_API gran_status gran_get_wall_motion(const gran_system *sys, int wall_id,
  *                          axis, @p rmin <= 0, @p rmax < @p rmin, @p density <= 0, or a
  *                          region with no room for a sphere of radius @p rmax.
  * @retval GRAN_ERR_STATE   The box has not been set, or called from the callback.
- * @retval GRAN_ERR_RANGE   The system would exceed 2^27 particles.
  * @retval GRAN_ERR_NOMEM   Allocation failed.
  */
 GRAN_API gran_status gran_insert_random(gran_system *sys, const double lo[3], const double hi[3],

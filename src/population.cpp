@@ -122,7 +122,7 @@ void System::insert_random(const double lo[3], const double hi[3], size_t n, dou
     constexpr int kTries = 1000;
     if (!box_.defined)
         fail(GRAN_ERR_STATE, "the box is not set; call gran_set_box before inserting particles");
-    require_room(n);
+    n = std::min(n, NeighborList::kMaxParticles - p_.size()); // "up to n": as many as may be
     // where centers may go: the region, less a radius, and inside the box on open axes
     double from[3], to[3];
     for (int a = 0; a < 3; ++a) {

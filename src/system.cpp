@@ -42,7 +42,12 @@ void System::set_skin(double skin) {
 
 void System::set_pair_style(gran_model model, double kn, double gamma_n, double xmu,
                             int dampflag) {
+    // walls that follow the pair style start afresh when history comes or goes
+    const bool had_history = law_.has_history();
     law_.model = model;
+    if (had_history != law_.has_history())
+        for (size_t w = 0; w < walls_.size(); ++w)
+            if (!walls_[w].own_law) clear_wall_history(w);
     law_.kn = kn;
     law_.gamma_n = gamma_n;
     law_.xmu = xmu;
@@ -158,9 +163,12 @@ size_t System::index_of(int64_t id) const {
 
 void System::set_frozen(size_t i, bool frozen) {
     p_.frozen[i] = frozen;
-    if (frozen)
+    if (frozen) {
         for (int k = 0; k < 3; ++k)
             p_.v[3 * i + k] = p_.omega[3 * i + k] = p_.force[3 * i + k] = p_.torque[3 * i + k] = 0.0;
+        // frozen particles do not touch walls: their wall contacts end
+        std::fill_n(&p_.wall_shear[3 * p_.walls * i], 3 * p_.walls, 0.0);
+    }
     needs_setup_ = true;
 }
 
@@ -478,10 +486,12 @@ void System::set_wall_law(int id, gran_model model, double kn, double gamma_n, d
     w.law.xmu = xmu;
     w.law.dampflag = dampflag;
     w.law.defined = true;
-    if (had_history != w.law.has_history())
-        for (size_t i = 0; i < p_.size(); ++i)
-            std::fill_n(&p_.wall_shear[3 * (p_.walls * i + static_cast<size_t>(id))], 3, 0.0);
+    if (had_history != w.law.has_history()) clear_wall_history(static_cast<size_t>(id));
     needs_setup_ = true;
+}
+
+void System::clear_wall_history(size_t w) {
+    for (size_t i = 0; i < p_.size(); ++i) std::fill_n(&p_.wall_shear[3 * (p_.walls * i + w)], 3, 0.0);
 }
 
 void System::set_wall_tangential(int id, double kt, double gamma_t) {

@@ -112,6 +112,7 @@ private:
     // state; if it fails, everything it changed is put back.
     void setup();
     void apply_pending_history();
+    void clear_wall_history(size_t wall);
     // Throws GRAN_ERR_UNSTABLE unless the next step is safe to take.
     void check_stable() const;
     // Throws GRAN_ERR_UNSTABLE for particle i (none when i == size()), naming a
