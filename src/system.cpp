@@ -258,26 +258,32 @@ int System::compute_forces(bool shear_update, std::vector<SavedHistory> *saved, 
     if (tracking_) tracker_.begin(n);
     const KernelParams kp = law_.kernel_params(dt_, shear_update);
     tracking_ ? pair_dispatch<true>(kp, saved) : pair_dispatch<false>(kp, saved);
+    // gravity after pair contacts (fix gravity), then held external forces; frozen
+    // particles report nothing (fix freeze)
+    const double *ext = p_.external.empty() ? nullptr : p_.external.data();
+    for (size_t i = 0; i < n; ++i)
+        for (int k = 0; k < 3; ++k) {
+            double total = p_.force[3 * i + k] + p_.mass[i] * gravity_[k];
+            double torque = p_.torque[3 * i + k];
+            if (ext) {
+                total += ext[6 * i + k];
+                torque += ext[6 * i + 3 + k];
+            }
+            p_.force[3 * i + k] = p_.frozen[i] ? 0.0 : total;
+            p_.torque[3 * i + k] = p_.frozen[i] ? 0.0 : torque;
+        }
+    if (ext && tracking_)
+        for (size_t i = 0; i < n; ++i)
+            for (int k = 0; k < 3; ++k) {
+                tracker_.channels().f_ext[3 * i + k] = ext[6 * i + k];
+                tracker_.channels().t_ext[3 * i + k] = ext[6 * i + 3 + k];
+            }
+    // walls last, as a script that defines fix wall/gran after fix gravity; they skip
+    // frozen particles
     wall_contacts_ = 0;
     for (size_t w = 0; w < walls_.size(); ++w)
         wall_contacts_ += wall_forces(walls_[w], w, p_, law_, dt_, shear_update, t,
                                       tracking_ ? &tracker_ : nullptr);
-    // gravity after contacts (fix gravity), then held external forces
-    for (size_t i = 0; i < n; ++i)
-        for (int k = 0; k < 3; ++k) p_.force[3 * i + k] += p_.mass[i] * gravity_[k];
-    if (!p_.external.empty()) {
-        for (size_t i = 0; i < n; ++i)
-            for (int k = 0; k < 3; ++k) {
-                p_.force[3 * i + k] += p_.external[6 * i + k];
-                p_.torque[3 * i + k] += p_.external[6 * i + 3 + k];
-            }
-        if (tracking_)
-            for (size_t i = 0; i < n; ++i)
-                for (int k = 0; k < 3; ++k) {
-                    tracker_.channels().f_ext[3 * i + k] = p_.external[6 * i + k];
-                    tracker_.channels().t_ext[3 * i + k] = p_.external[6 * i + 3 + k];
-                }
-    }
     int verdict = 0;
     if (callback_) {
         in_callback_ = true;
@@ -289,10 +295,6 @@ int System::compute_forces(bool shear_update, std::vector<SavedHistory> *saved, 
         }
         in_callback_ = false;
     }
-    // frozen particles report nothing (fix freeze)
-    for (size_t i = 0; i < n; ++i)
-        if (p_.frozen[i])
-            for (int k = 0; k < 3; ++k) p_.force[3 * i + k] = p_.torque[3 * i + k] = 0.0;
     return verdict;
 }
 
@@ -305,6 +307,7 @@ void System::require_in_callback() const {
 void System::add_forces(const double *f, const double *torque) {
     require_in_callback();
     p_.in_id_order([&](size_t k, size_t i) {
+        if (p_.frozen[i]) return; // frozen particles report nothing
         for (int d = 0; d < 3; ++d) {
             if (f) p_.force[3 * i + d] += f[3 * k + d];
             if (torque) p_.torque[3 * i + d] += torque[3 * k + d];
