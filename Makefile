@@ -3,6 +3,7 @@
 #   make check      build and run every test
 #   make memcheck   the C tests under Valgrind (any error or leak fails)
 #   make demo       pour a few thousand particles onto a rough bed
+#   make examples   the hopper and drum examples
 #   make bench      chute-flow benchmark
 #   make docs       Doxygen HTML (warnings are errors)
 #   make install    PREFIX=/usr/local DESTDIR=  (C, and the Fortran module and library)
@@ -43,7 +44,7 @@ RPATH := -Wl,-rpath,$(CURDIR)/lib
 TESTS := $(patsubst tests/%.c,build/tests/%,$(wildcard tests/test_*.c))
 TEST_SUPPORT := tests/support.h
 
-.PHONY: all check memcheck demo bench docs install clean deps-test deps-docs header-check symbols-check \
+.PHONY: all check memcheck demo examples bench docs install clean deps-test deps-docs header-check symbols-check \
     python-check fortran-check cross-check install-python
 
 all: $(STATIC) $(SHARED)
@@ -86,7 +87,7 @@ symbols-check: $(SHARED)
 	if [ -n "$$bad" ]; then echo "non-gran symbols exported:"; echo "$$bad"; exit 1; fi; \
 	echo "exported symbols: only gran_*"
 
-check: all header-check symbols-check $(TESTS) python-check fortran-check cross-check
+check: all header-check symbols-check $(TESTS) python-check fortran-check cross-check examples
 	@status=0; for t in $(TESTS); do echo "== $$t"; (cd build/tests && ./$$(basename $$t)) || status=1; done; exit $$status
 
 # ---- bindings ---------------------------------------------------------------------
@@ -127,6 +128,15 @@ build/examples/pour: examples/c/pour.c include/gran.h $(SHARED)
 
 demo: build/examples/pour
 	./build/examples/pour
+
+build/examples/hopper build/examples/drum: build/examples/%: examples/c/%.c include/gran.h $(SHARED)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -std=c99 -pedantic -Wall -Wextra -Werror -Iinclude $< -o $@ -Llib -lgran $(RPATH) -lm
+
+# The other C examples: a hopper discharging through an outlet, a rotating drum.
+examples: build/examples/pour build/examples/hopper build/examples/drum
+	./build/examples/hopper
+	./build/examples/drum
 
 build/bench/chute: bench/chute.c include/gran.h $(STATIC)
 	@mkdir -p $(dir $@)

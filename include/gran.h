@@ -588,8 +588,10 @@ GRAN_API gran_status gran_add_wall_plane(gran_system *sys, int axis, double posi
  * @brief Add an infinite cylinder along an axis, with the particles inside.
  *
  * (@p c1, @p c2) is the center in the other two coordinates in cyclic order: (y, z) for
- * axis 0, (z, x) for axis 1, (x, y) for axis 2. Axis 2 with center (0, 0) is LAMMPS
- * `wall/gran ... zcylinder radius`.
+ * axis 0, (z, x) for axis 1, (x, y) for axis 2. Axis 2 with center (0, 0) has the
+ * geometry of LAMMPS `wall/gran ... zcylinder radius`, and the Hooke models agree with it
+ * to round-off; for the Hertz models libgran ignores the wall's curvature (the effective
+ * radius is the particle's), where LAMMPS uses one.
  * @param[in,out] sys     The system.
  * @param[in]      axis    The cylinder's axis: 0, 1 or 2.
  * @param[in]      c1      First center coordinate.
@@ -641,7 +643,7 @@ GRAN_API gran_status gran_set_wall_pair_style(gran_system *sys, int wall_id, gra
  * gamma_t.
  * @param[in,out] sys     The system.
  * @param[in]      wall_id The wall.
- * @param[in]      kt      Tangential stiffness, > 0.
+ * @param[in]      kt      Tangential stiffness, >= 0.
  * @param[in]      gamma_t Tangential damping, >= 0.
  * @return ::GRAN_OK on success.
  * @retval GRAN_ERR_INVALID NULL handle or a parameter out of its domain.
@@ -678,7 +680,8 @@ GRAN_API gran_status gran_set_wall_wiggle(gran_system *sys, int wall_id, int axi
  * For a plane, @p axis must lie in the plane: the plane slides along it at @p velocity
  * (LAMMPS `shear`). For a cylinder, @p axis must be the cylinder's own axis: the cylinder
  * turns about it with surface speed @p velocity, counterclockwise (right-handed about the
- * axis) for positive values. Velocity 0 stops the shear.
+ * axis) for positive values; LAMMPS's `zcylinder` shear turns the other way. Velocity 0
+ * stops the shear.
  * @param[in,out] sys      The system.
  * @param[in]      wall_id  The wall.
  * @param[in]      axis     0, 1 or 2, as above.
@@ -763,8 +766,8 @@ GRAN_API gran_status gran_insert_random(gran_system *sys, const double lo[3], co
  * Ids are never reused and the other particles keep theirs. The contact history of the
  * removed particles is dropped; nothing else changes.
  * @param[in,out] sys The system.
- * @param[in]      n   Number of ids.
- * @param[in]      ids The ids, each once.
+ * @param[in]      n   Number of ids (0 is allowed and does nothing).
+ * @param[in]      ids The ids, each once (NULL when @p n is 0).
  * @return ::GRAN_OK on success.
  * @retval GRAN_ERR_INVALID NULL pointer, or an id given twice.
  * @retval GRAN_ERR_RANGE   An id that names no particle.
@@ -776,8 +779,8 @@ GRAN_API gran_status gran_remove_particles(gran_system *sys, size_t n, const int
  * @brief Remove every particle, frozen or not, whose center (wrapped into the box) lies in
  *        [@p lo, @p hi) on all three axes: a hopper's outlet, for example.
  * @param[in,out] sys     The system.
- * @param[in]      lo      Low corner.
- * @param[in]      hi      High corner, > @p lo on every axis.
+ * @param[in]      lo      Low corner; -INFINITY is allowed.
+ * @param[in]      hi      High corner, > @p lo on every axis; INFINITY is allowed.
  * @param[out]     removed Receives how many were removed, or NULL.
  * @return ::GRAN_OK on success.
  * @retval GRAN_ERR_INVALID NULL handle or corner, NaN, or @p hi <= @p lo on an axis.

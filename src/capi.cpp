@@ -154,13 +154,15 @@ void need_law(const gran_model &model, double kn, double gamma_n, double xmu, in
     need_flag(dampflag, "dampflag");
 }
 
-// A region [lo, hi] with hi > lo on every axis.
-void need_region(const double *lo, const double *hi) {
+// A region [lo, hi] with hi > lo on every axis; infinite corners only if allowed.
+void need_region(const double *lo, const double *hi, bool infinite_allowed) {
     need(lo, "lo");
     need(hi, "hi");
     for (int a = 0; a < 3; ++a) {
-        need_finite(lo[a], element("lo", a));
-        need_finite(hi[a], element("hi", a));
+        if (!infinite_allowed || std::isnan(lo[a]) || std::isnan(hi[a])) {
+            need_finite(lo[a], element("lo", a));
+            need_finite(hi[a], element("hi", a));
+        }
         if (!(hi[a] > lo[a]))
             fail(GRAN_ERR_INVALID, "hi[" + std::to_string(a) + "] = " + num(hi[a]) +
                                        " must be greater than lo[" + std::to_string(a) +
@@ -571,7 +573,7 @@ gran_status gran_set_wall_tangential(gran_system *sys, int wall_id, double kt, d
     return guarded(sys, [&] {
         sys->sys.require_mutable();
         sys->sys.wall(wall_id);
-        need_positive(kt, "kt");
+        need_nonnegative(kt, "kt");
         need_nonnegative(gamma_t, "gamma_t");
         sys->sys.set_wall_tangential(wall_id, kt, gamma_t);
     });
@@ -628,7 +630,7 @@ gran_status gran_insert_random(gran_system *sys, const double lo[3], const doubl
     GRAN_REQUIRE_HANDLE(sys);
     return guarded(sys, [&] {
         sys->sys.require_mutable();
-        need_region(lo, hi);
+        need_region(lo, hi, false);
         need_positive(rmin, "rmin");
         need_finite(rmax, "rmax");
         if (rmax < rmin)
@@ -663,7 +665,7 @@ gran_status gran_remove_in_region(gran_system *sys, const double lo[3], const do
     GRAN_REQUIRE_HANDLE(sys);
     return guarded(sys, [&] {
         sys->sys.require_mutable();
-        need_region(lo, hi);
+        need_region(lo, hi, true); // "everything below the outlet" is a region too
         std::vector<size_t> inside;
         const gran::Particles &p = sys->sys.particles();
         for (size_t i = 0; i < p.size(); ++i) {

@@ -78,6 +78,16 @@ public:
         return size();
     }
     const double *history() const { return history_.empty() ? nullptr : history_.data(); }
+    // History set aside since the last build for the pair of ids lo < hi (oriented
+    // with x_lo - x_hi); false if none.
+    bool carried(int64_t lo, int64_t hi, double shear[3]) const {
+        for (const CarriedHistory &c : carried_)
+            if (c.lo == lo && c.hi == hi) {
+                std::copy(c.shear, c.shear + 3, shear);
+                return true;
+            }
+        return false;
+    }
     // Image shift vectors (3 doubles per code) for the box of the last build.
     const double *shift(uint32_t code) const { return shift_[code]; }
 

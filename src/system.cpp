@@ -583,6 +583,10 @@ void System::contact_history(size_t i, size_t j, double shear[3]) const {
             return;
         }
     std::fill_n(shear, 3, 0.0);
+    if (neighbors_.carried(std::min(a, b), std::max(a, b), shear)) { // between a removal and a build
+        for (int k = 0; k < 3; ++k) shear[k] *= sign;
+        return;
+    }
     const uint32_t lo = static_cast<uint32_t>(std::min(i, j)), hi = static_cast<uint32_t>(std::max(i, j));
     const size_t e = neighbors_.find(lo, hi);
     if (e == neighbors_.size() || !neighbors_.history()) return;
