@@ -435,6 +435,37 @@ static void slide_to_roll(gran_model model) {
     gran_destroy(sys);
 }
 
+/* Frozen particles do not touch walls (they could not move away): a frozen sphere pressed
+ * into a floor feels nothing and the floor nothing of it; released, the same sphere is
+ * pushed out with the elastic force kn delta (Hooke, undamped, at the first evaluation). */
+static void test_frozen_particles_ignore_walls(void **state) {
+    (void)state;
+    const double kn = 2e5, delta = 0.01 * R;
+    static const int closed[3] = {0, 0, 0};
+    const double g[3] = {0, 0, 0}, x[3] = {0.0, 0.0, R - delta};
+    gran_system *sys = one_sphere(closed, GRAN_HOOKE_HISTORY, kn, 0.0, 0.5, g, x, NULL, NULL);
+    int id;
+    assert_ok(gran_add_wall_plane(sys, 2, 0.0, 1, &id), sys);
+    assert_ok(gran_set_frozen(sys, 0, 1), sys);
+    assert_ok(gran_track_contacts(sys, 1), sys);
+    assert_ok(gran_step(sys, 10), sys);
+    double f[3];
+    size_t count = 99;
+    assert_ok(gran_get_wall_force(sys, id, f), sys);
+    assert_true(f[0] == 0.0 && f[1] == 0.0 && f[2] == 0.0);
+    assert_ok(gran_get_contacts(sys, NULL, 0, &count), sys);
+    assert_int_equal(count, 0);
+    const sphere_state frozen = get_sphere(sys);
+    assert_true(frozen.x[2] == x[2]);
+    assert_ok(gran_set_frozen(sys, 0, 0), sys);
+    assert_ok(gran_step(sys, 1), sys);
+    assert_ok(gran_get_contacts(sys, NULL, 0, &count), sys);
+    assert_int_equal(count, 1);
+    assert_ok(gran_get_wall_force(sys, id, f), sys);
+    assert_rel(-f[2], kn * delta, 0.05, "push of the released sphere"); /* moved 1 step */
+    gran_destroy(sys);
+}
+
 static void test_sliding_to_rolling(void **state) {
     (void)state;
     slide_to_roll(GRAN_HOOKE_HISTORY);
@@ -872,14 +903,9 @@ static void test_wall_calls_from_callback(void **state) {
 
 int main(void) {
     enum { NPARITY = sizeof parity_cases / sizeof parity_cases[0] };
-    struct CMUnitTest tests[NPARITY + 7];
-    for (int k = 0; k < NPARITY; ++k) {
-        struct CMUnitTest t = {parity_cases[k].name, test_lammps_parity, NULL, NULL,
-                               &parity_cases[k]};
-        tests[k] = t;
-    }
-    const struct CMUnitTest fixed[7] = {
+    static const struct CMUnitTest fixed[] = {
         cmocka_unit_test(test_static_overlap),
+        cmocka_unit_test(test_frozen_particles_ignore_walls),
         cmocka_unit_test(test_sliding_to_rolling),
         cmocka_unit_test(test_cylinder_containment),
         cmocka_unit_test(test_wiggled_floor),
@@ -887,6 +913,13 @@ int main(void) {
         cmocka_unit_test(test_bad_input),
         cmocka_unit_test(test_wall_calls_from_callback),
     };
+    enum { NFIXED = sizeof fixed / sizeof fixed[0] };
+    struct CMUnitTest tests[NPARITY + NFIXED];
+    for (int k = 0; k < NPARITY; ++k) {
+        struct CMUnitTest t = {parity_cases[k].name, test_lammps_parity, NULL, NULL,
+                               &parity_cases[k]};
+        tests[k] = t;
+    }
     memcpy(&tests[NPARITY], fixed, sizeof fixed);
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
