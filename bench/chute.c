@@ -320,6 +320,18 @@ int main(void) {
                reference, reference / (1e9 * elapsed / ((double)n * TIMED_STEPS)));
     printf("  peak bytes per particle    %.0f  (peak RSS %.1f MiB less %.1f MiB before the system)\n",
            (peak - baseline) / n, peak / 1048576.0, baseline / 1048576.0);
+
+    /* the price of gran_track_contacts: fastest 100-step block, against the same above */
+    check(gran_track_contacts(sys, 1), sys, "tracking");
+    check(gran_step(sys, 10), sys, "tracked warm-up");
+    double tracked = 1e300;
+    for (int block = 0; block < 3; ++block) {
+        const double t0 = now();
+        check(gran_step(sys, 100), sys, "tracked run");
+        if (now() - t0 < tracked) tracked = now() - t0;
+    }
+    printf("  with contact tracking      %.1f ns per particle-step, fastest block (%.2f x untracked)\n",
+           1e9 * tracked / ((double)n * 100), tracked / best);
     gran_destroy(sys);
     return 0;
 }

@@ -911,8 +911,9 @@ GRAN_API gran_status gran_add_forces(gran_system *sys, const double *f, const do
  * @brief Record every contact at each force evaluation, and keep the energy budget.
  *
  * Needed by gran_get_contacts(), gran_get_stress() and gran_get_energy_budget(). Off by
- * default because it costs time at every step. Turning it on starts the budget afresh;
- * the records appear with the next force evaluation.
+ * default because it costs time at every step: about half as much again in a dense
+ * flow (`make bench`). Turning it on starts the budget afresh; the records appear with
+ * the next force evaluation.
  * @param[in,out] sys The system.
  * @param[in]      on  1 to track, 0 to stop.
  * @return ::GRAN_OK on success.
@@ -1047,13 +1048,16 @@ typedef struct gran_energy {
     double elastic_tangential;     /**< Stored in tangential springs, 1/2 f kt |s|^2. */
     double gravitational;          /**< -sum m g . (x - x_start), unwrapped positions. */
     double dissipated_normal;      /**< Cumulative, by normal damping. */
-    double dissipated_tangential;  /**< Cumulative, by tangential damping. */
-    double dissipated_sliding;     /**< Cumulative, by Coulomb sliding. */
-    double dissipated_numerical;   /**< Cumulative energy the discrete contact springs took
-                                        from the particles beyond what they store: the
-                                        timestep's error (through contact onsets and the
-                                        first-order shear update). Shrinks with dt; may be
-                                        negative. */
+    double dissipated_tangential;  /**< Cumulative, by tangential damping while contacts
+                                        stick. */
+    double dissipated_sliding;     /**< Cumulative, by Coulomb sliding: the dashpot's work
+                                        and the spring energy the cap removes at sliding
+                                        contacts. */
+    double dissipated_numerical;   /**< Cumulative energy the contact springs took from the
+                                        particles beyond what they store: the timestep's
+                                        error, and for the Hertz models also the change of
+                                        tangential stiffness with overlap. Negative when
+                                        energy is created. */
     double work_walls;             /**< Cumulative work done on particles by moving walls. */
     double work_external;          /**< Cumulative work of gran_set_external() and
                                         gran_add_forces() forces and torques. */

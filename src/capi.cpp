@@ -170,11 +170,20 @@ void need_region(const double *lo, const double *hi, bool infinite_allowed) {
     }
 }
 
+// The storage index of a particle id passed as the argument name.
+size_t index_named(const gran_system *sys, int64_t id, const char *name) {
+    try {
+        return sys->sys.index_of(id);
+    } catch (const gran::Error &e) {
+        fail(e.status(), std::string(name) + " = " + std::to_string(id) + ": " + e.what());
+    }
+}
+
 // Two distinct particle ids, as storage indices.
 std::pair<size_t, size_t> need_pair(const gran_system *sys, int64_t i, int64_t j) {
     if (i == j)
         fail(GRAN_ERR_INVALID, "i = j = " + std::to_string(i) + ": a contact needs two particles");
-    return {sys->sys.index_of(i), sys->sys.index_of(j)};
+    return {index_named(sys, i, "i"), index_named(sys, j, "j")};
 }
 
 // Copy a per-particle array out, in ascending id order.

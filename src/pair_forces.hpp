@@ -65,6 +65,7 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
                 if constexpr (M != GRAN_HOOKE) {
                     if (history_set[e]) {
                         if (saved) saved->push_back({e, {shear[0], shear[1], shear[2]}, 1});
+                        if constexpr (Track) tracker->opened(shear, *constants);
                         shear[0] = shear[1] = shear[2] = 0.0;
                         history_set[e] = 0;
                     }

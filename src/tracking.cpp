@@ -66,8 +66,9 @@ gran_contact &Tracker::record(const Particles &p, size_t i, int64_t j, int32_t k
     if (shear && law.model != GRAN_HOOKE)
         sums_.elastic_tangential += 0.5 * parts.factor * law.kt * dot(shear, shear);
     sums_.sliding_loss += parts.sliding_loss;
-    // the tangential dashpot's channel, and the Coulomb-capped force of gran/hooke's
-    std::vector<double> &f_tangential = slides(parts, law) ? channels_.f_slide : channels_.f_damp_t;
+    // the tangential dashpot's channel: damping while the contact sticks, sliding at the
+    // Coulomb cap, where the dashpot and the spring together are the friction
+    std::vector<double> &f_tangential = parts.sliding ? channels_.f_slide : channels_.f_damp_t;
     add_to(channels_.f_damp_n, i, 1.0, parts.normal_damping);
     add_to(f_tangential, i, 1.0, parts.tangential_damping);
     add_to(channels_.f_spring, i, 1.0, parts.normal_elastic);
@@ -85,8 +86,8 @@ void Tracker::add_pair(const Particles &p, size_t i, size_t j, const double del[
         c.torque_i[k] = -radi * tor[k];
         c.torque_j[k] = -radj * tor[k];
     }
-    std::vector<double> &f_tangential = slides(parts, law) ? channels_.f_slide : channels_.f_damp_t;
-    std::vector<double> &t_tangential = slides(parts, law) ? channels_.t_slide : channels_.t_damp_t;
+    std::vector<double> &f_tangential = parts.sliding ? channels_.f_slide : channels_.f_damp_t;
+    std::vector<double> &t_tangential = parts.sliding ? channels_.t_slide : channels_.t_damp_t;
     add_to(channels_.f_damp_n, j, -1.0, parts.normal_damping);
     add_to(f_tangential, j, -1.0, parts.tangential_damping);
     add_to(t_tangential, i, -radi, parts.tor_damping);
@@ -107,12 +108,12 @@ void Tracker::add_wall(const Particles &p, size_t i, size_t w, const double del[
     gran_contact &c = record(p, i, static_cast<int64_t>(w), GRAN_CONTACT_WALL, del, r, radi, fij,
                              shear, parts, law);
     for (int k = 0; k < 3; ++k) c.torque_i[k] = -radi * tor[k];
-    add_to(slides(parts, law) ? channels_.t_slide : channels_.t_damp_t, i, -radi, parts.tor_damping);
+    add_to(parts.sliding ? channels_.t_slide : channels_.t_damp_t, i, -radi, parts.tor_damping);
     add_to(channels_.t_spring, i, -radi, parts.tor_elastic);
     // the wall's side of the work: F . v_wall, for the whole force and by part
     sums_.wall_power += dot(fij, vwall);
     sums_.wall_power_damp_n += dot(parts.normal_damping, vwall);
-    (slides(parts, law) ? sums_.wall_power_slide : sums_.wall_power_damp_t) +=
+    (parts.sliding ? sums_.wall_power_slide : sums_.wall_power_damp_t) +=
         dot(parts.tangential_damping, vwall);
     sums_.wall_power_spring += dot(parts.normal_elastic, vwall) + dot(parts.tangential_elastic, vwall);
 }

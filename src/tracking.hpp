@@ -54,6 +54,13 @@ public:
                   const double fij[3], const double tor[3], const double *shear,
                   const ContactParts &parts, const LawConstants &law, const double vwall[3]);
 
+    // A Hooke spring (f = 1) erased because its contact opened: its energy was let go
+    // by sliding as the normal force vanished.
+    void opened(const double *shear, const LawConstants &law) {
+        if (law.model == GRAN_HOOKE_HISTORY)
+            sums_.sliding_loss += 0.5 * law.kt * (shear[0] * shear[0] + shear[1] * shear[1] + shear[2] * shear[2]);
+    }
+
     const std::vector<gran_contact> &records() const { return records_; }
     const Channels &channels() const { return channels_; }
     Channels &channels() { return channels_; }
@@ -67,11 +74,6 @@ private:
     gran_contact &record(const Particles &p, size_t i, int64_t j, int32_t kind, const double del[3],
                          double r, double radsum, const double fij[3], const double *shear,
                          const ContactParts &parts, const LawConstants &law);
-    // the part of the tangential force that goes to a channel: damping or, for
-    // gran/hooke at the cap, sliding
-    static bool slides(const ContactParts &parts, const LawConstants &law) {
-        return law.model == GRAN_HOOKE && parts.sliding;
-    }
 
     std::vector<gran_contact> records_;
     Channels channels_;

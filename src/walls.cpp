@@ -79,7 +79,10 @@ size_t wall_loop(Wall &wall, size_t w, Particles &p, const KernelParams &kp,
         const bool near = touches(wall, &p.x[3 * i], radius, disp, vel, del, vwall);
         const double rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
         if (!near || rsq > radius * radius) { // LAMMPS: touching at rsq == radius^2
-            if (shear) shear[0] = shear[1] = shear[2] = 0.0;
+            if (shear) {
+                if constexpr (Track) tracker->opened(shear, constants);
+                shear[0] = shear[1] = shear[2] = 0.0;
+            }
             continue;
         }
         double fij[3], tor[3];
