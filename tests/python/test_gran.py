@@ -6,6 +6,7 @@
 import array
 import math
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -48,7 +49,11 @@ def _system(n=2):
 class TestLoading(unittest.TestCase):
     def test_version(self):
         self.assertEqual(gran.library_version_number() // 10000, _lib.EXPECTED_MAJOR)
-        self.assertEqual(gran.library_version(), "0.1.0")
+        # the library built from this tree reports the header's version
+        with open(os.path.join(ROOT, "include", "gran.h")) as f:
+            parts = dict(re.findall(r"#define GRAN_VERSION_(MAJOR|MINOR|PATCH) (\d+)", f.read()))
+        self.assertEqual(gran.library_version(), "%s.%s.%s" % (
+            parts["MAJOR"], parts["MINOR"], parts["PATCH"]))
         self.assertTrue(os.path.exists(gran.library_path))
 
     def test_version_mismatch_message(self):
