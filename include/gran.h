@@ -860,7 +860,8 @@ GRAN_API gran_status gran_clear_external(gran_system *sys);
  * @brief A function called after every force evaluation.
  *
  * It sees positions at the new step, velocities at the half step (as the forces do), and
- * forces so far. It may call the getters and gran_add_forces(); any other call that
+ * forces so far; gran_current_step() and gran_current_time() still count the steps
+ * completed, so during step n + 1 they give n and its time. It may call the getters and gran_add_forces(); any other call that
  * changes the system returns ::GRAN_ERR_STATE.
  * @param sys  The system being stepped.
  * @param user The pointer given to gran_set_post_force_callback().
@@ -1050,14 +1051,13 @@ typedef struct gran_energy {
     double dissipated_normal;      /**< Cumulative, by normal damping. */
     double dissipated_tangential;  /**< Cumulative, by tangential damping while contacts
                                         stick. */
-    double dissipated_sliding;     /**< Cumulative, by Coulomb sliding: the dashpot's work
-                                        and the spring energy the cap removes at sliding
-                                        contacts. */
+    double dissipated_sliding;     /**< Cumulative, by Coulomb sliding: the work of the
+                                        capped tangential force against the slip. */
     double dissipated_numerical;   /**< Cumulative energy the contact springs took from the
-                                        particles beyond what they store: the timestep's
-                                        error, and for the Hertz models also the change of
-                                        tangential stiffness with overlap. Negative when
-                                        energy is created. */
+                                        particles beyond what they store and what sliding
+                                        took: the timestep's error, and for the Hertz models
+                                        also the change of tangential stiffness with
+                                        overlap. Negative when energy is created. */
     double work_walls;             /**< Cumulative work done on particles by moving walls. */
     double work_external;          /**< Cumulative work of gran_set_external() and
                                         gran_add_forces() forces and torques. */

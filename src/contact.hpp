@@ -68,7 +68,7 @@ struct ContactParts {
     double tangential_elastic[3], tangential_damping[3];
     double tor_elastic[3], tor_damping[3];
     double factor;       // f: 1 or the Hertz factor
-    double sliding_loss; // spring energy removed by the Coulomb cap in this evaluation
+    double slide_power;  // -Ft . v_t at a sliding contact (the Coulomb friction's rate), else 0
     bool sliding;        // |Ft| was capped at xmu |Fn|
 };
 
@@ -117,7 +117,7 @@ template <gran_model M, Body B = Body::particle, bool Split = false>
             parts->normal_damping[k] = del[k] * (ccel - elastic);
         }
         parts->factor = poly;
-        parts->sliding_loss = 0.0;
+        parts->slide_power = 0.0;
         parts->sliding = false;
     }
 
@@ -161,11 +161,7 @@ template <gran_model M, Body B = Body::particle, bool Split = false>
         // exists; with no history to rescale, there is no tangential force.
         const double fsmag = std::sqrt(fs[0] * fs[0] + fs[1] * fs[1] + fs[2] * fs[2]);
         if (fsmag > fn) {
-            if constexpr (Split) {
-                parts->sliding = true;
-                parts->sliding_loss = 0.5 * poly * p.kt *
-                                      (shear[0] * shear[0] + shear[1] * shear[1] + shear[2] * shear[2]);
-            }
+            if constexpr (Split) parts->sliding = true;
             if (shrmag_sq != 0.0) {
                 const double ratio = fn / fsmag;
                 if (p.kt != 0.0) {
@@ -178,15 +174,13 @@ template <gran_model M, Body B = Body::particle, bool Split = false>
             } else {
                 fs[0] = fs[1] = fs[2] = 0.0;
             }
-            if constexpr (Split)
-                parts->sliding_loss -= 0.5 * poly * p.kt *
-                                       (shear[0] * shear[0] + shear[1] * shear[1] + shear[2] * shear[2]);
         }
     }
 
     for (int k = 0; k < 3; ++k) fij[k] = del[k] * ccel + fs[k];
     cross_over_r(rinv, del, fs, tor);
     if constexpr (Split) {
+        if (parts->sliding) parts->slide_power = -(fs[0] * vtr[0] + fs[1] * vtr[1] + fs[2] * vtr[2]);
         // the spring holds -f kt s; the rest of Ft is the dashpot (all of it for gran/hooke)
         for (int k = 0; k < 3; ++k) {
             parts->tangential_elastic[k] = M == GRAN_HOOKE ? 0.0 : -poly * p.kt * shear[k];

@@ -368,7 +368,7 @@ void System::setup() {
         throw;
     }
     pending_history_.clear();
-    if (tracking_) ledger_.evaluated(p_, box_, gravity_, tracker_, true);
+    if (tracking_) ledger_.evaluated(p_, box_, gravity_, tracker_, true, dt_);
     needs_setup_ = false;
 }
 
@@ -408,7 +408,7 @@ void System::step(int64_t nsteps) {
         }
         const int verdict = compute_forces(true, nullptr, time_ + dt_);
         if (tracking_) {
-            ledger_.evaluated(p_, box_, gravity_, tracker_, false);
+            ledger_.evaluated(p_, box_, gravity_, tracker_, false, dt_);
             ledger_.half_kick(p_, verlet_, tracker_, dt_);
         }
         // the second half kick checks the next step's first one as it goes

@@ -20,7 +20,7 @@ void add_to(std::vector<double> &channel, size_t i, double s, const double v[3])
 
 void Channels::reset(size_t n) {
     for (std::vector<double> *c :
-         {&f_damp_n, &f_damp_t, &t_damp_t, &f_slide, &t_slide, &f_spring, &t_spring, &f_ext, &t_ext})
+         {&f_damp_n, &f_damp_t, &t_damp_t, &f_spring, &t_spring, &f_ext, &t_ext})
         c->assign(3 * n, 0.0);
 }
 
@@ -65,10 +65,10 @@ gran_contact &Tracker::record(const Particles &p, size_t i, int64_t j, int32_t k
     sums_.elastic_normal += (hertz ? 0.4 : 0.5) * law.kn * parts.factor * delta * delta;
     if (shear && law.model != GRAN_HOOKE)
         sums_.elastic_tangential += 0.5 * parts.factor * law.kt * dot(shear, shear);
-    sums_.sliding_loss += parts.sliding_loss;
-    // the tangential dashpot's channel: damping while the contact sticks, sliding at the
-    // Coulomb cap, where the dashpot and the spring together are the friction
-    std::vector<double> &f_tangential = parts.sliding ? channels_.f_slide : channels_.f_damp_t;
+    sums_.slide_power += parts.slide_power;
+    // the tangential dashpot's channel: damping while the contact sticks; at the Coulomb
+    // cap, dashpot and spring together are the friction, booked by its rate
+    std::vector<double> &f_tangential = parts.sliding ? channels_.f_spring : channels_.f_damp_t;
     add_to(channels_.f_damp_n, i, 1.0, parts.normal_damping);
     add_to(f_tangential, i, 1.0, parts.tangential_damping);
     add_to(channels_.f_spring, i, 1.0, parts.normal_elastic);
@@ -86,8 +86,8 @@ void Tracker::add_pair(const Particles &p, size_t i, size_t j, const double del[
         c.torque_i[k] = -radi * tor[k];
         c.torque_j[k] = -radj * tor[k];
     }
-    std::vector<double> &f_tangential = parts.sliding ? channels_.f_slide : channels_.f_damp_t;
-    std::vector<double> &t_tangential = parts.sliding ? channels_.t_slide : channels_.t_damp_t;
+    std::vector<double> &f_tangential = parts.sliding ? channels_.f_spring : channels_.f_damp_t;
+    std::vector<double> &t_tangential = parts.sliding ? channels_.t_spring : channels_.t_damp_t;
     add_to(channels_.f_damp_n, j, -1.0, parts.normal_damping);
     add_to(f_tangential, j, -1.0, parts.tangential_damping);
     add_to(t_tangential, i, -radi, parts.tor_damping);
@@ -108,12 +108,12 @@ void Tracker::add_wall(const Particles &p, size_t i, size_t w, const double del[
     gran_contact &c = record(p, i, static_cast<int64_t>(w), GRAN_CONTACT_WALL, del, r, radi, fij,
                              shear, parts, law);
     for (int k = 0; k < 3; ++k) c.torque_i[k] = -radi * tor[k];
-    add_to(parts.sliding ? channels_.t_slide : channels_.t_damp_t, i, -radi, parts.tor_damping);
+    add_to(parts.sliding ? channels_.t_spring : channels_.t_damp_t, i, -radi, parts.tor_damping);
     add_to(channels_.t_spring, i, -radi, parts.tor_elastic);
     // the wall's side of the work: F . v_wall, for the whole force and by part
     sums_.wall_power += dot(fij, vwall);
     sums_.wall_power_damp_n += dot(parts.normal_damping, vwall);
-    (parts.sliding ? sums_.wall_power_slide : sums_.wall_power_damp_t) +=
+    (parts.sliding ? sums_.wall_power_spring : sums_.wall_power_damp_t) +=
         dot(parts.tangential_damping, vwall);
     sums_.wall_power_spring += dot(parts.normal_elastic, vwall) + dot(parts.tangential_elastic, vwall);
 }
@@ -163,11 +163,12 @@ double EnergyLedger::mechanical(const Particles &p, const Box &box, const double
 }
 
 void EnergyLedger::evaluated(const Particles &p, const Box &box, const double g[3],
-                             const Tracker &t, bool setup) {
-    const double elastic = t.sums().elastic_normal + t.sums().elastic_tangential;
+                             const Tracker &t, bool setup, double dt) {
+    const EvaluationSums &sums = t.sums();
+    const double elastic = sums.elastic_normal + sums.elastic_tangential;
     if (setup) {
-        // the stored energy before this evaluation's Coulomb cap took its share
-        const double now = mechanical(p, box, g, t) + t.sums().sliding_loss;
+        // springs let go here were the caller's change's doing, as is anything else new
+        const double now = mechanical(p, box, g, t) + sums.released;
         if (!started_) {
             potential_start_ = potential(p, box, g);
             initial_ = now - potential_start_;
@@ -176,19 +177,21 @@ void EnergyLedger::evaluated(const Particles &p, const Box &box, const double g[
             injected_ += now - mechanical_end_;
         }
     } else {
-        // what the springs stored since the last evaluation, beyond the cap's loss,
-        // is what the kicks let them take from the particles (see half_kick)
-        numerical_ -= elastic + t.sums().sliding_loss - elastic_last_;
+        // friction over the step at its midpoint rate (the forces use half-step velocities)
+        slide_ += dt * sums.slide_power;
+        // what the springs stored since the last evaluation, beyond what friction and
+        // release took, is what the kicks let them take from the particles (half_kick)
+        numerical_ -= elastic + dt * sums.slide_power + sums.released - elastic_last_;
     }
+    slide_ += sums.released;
     elastic_last_ = elastic;
-    slide_ += t.sums().sliding_loss;
 }
 
 void EnergyLedger::half_kick(const Particles &p, const VelocityVerlet &verlet, const Tracker &t,
                              double dt) {
     const Channels &c = t.channels();
     const double q = 0.25 * dt;
-    double damp_n = 0, damp_t = 0, slide = 0, spring = 0, external = 0;
+    double damp_n = 0, damp_t = 0, spring = 0, external = 0;
     for (size_t i = 0; i < p.size(); ++i) {
         if (p.frozen[i]) continue;
         double v2[3], w2[3]; // velocity before plus after the kick, as kick() computes it
@@ -199,7 +202,6 @@ void EnergyLedger::half_kick(const Particles &p, const VelocityVerlet &verlet, c
         }
         damp_n += dot(&c.f_damp_n[3 * i], v2);
         damp_t += dot(&c.f_damp_t[3 * i], v2) + dot(&c.t_damp_t[3 * i], w2);
-        slide += dot(&c.f_slide[3 * i], v2) + dot(&c.t_slide[3 * i], w2);
         spring += dot(&c.f_spring[3 * i], v2) + dot(&c.t_spring[3 * i], w2);
         external += dot(&c.f_ext[3 * i], v2) + dot(&c.t_ext[3 * i], w2);
     }
@@ -209,7 +211,6 @@ void EnergyLedger::half_kick(const Particles &p, const VelocityVerlet &verlet, c
     const double h = 0.5 * dt;
     damp_n_ += h * s.wall_power_damp_n - q * damp_n;
     damp_t_ += h * s.wall_power_damp_t - q * damp_t;
-    slide_ += h * s.wall_power_slide - q * slide;
     numerical_ += h * s.wall_power_spring - q * spring;
     walls_ += h * s.wall_power;
     external_ += q * external;

@@ -18,9 +18,10 @@ class VelocityVerlet;
 // Per-particle sums of the force parts whose work the budget books, 3 per particle.
 struct Channels {
     std::vector<double> f_damp_n;          // normal damping
-    std::vector<double> f_damp_t, t_damp_t; // tangential damping
-    std::vector<double> f_slide, t_slide;  // gran/hooke's tangential force at the cap
-    std::vector<double> f_spring, t_spring; // normal and tangential springs
+    std::vector<double> f_damp_t, t_damp_t; // tangential damping where contacts stick
+    // the springs, and the tangential dashpot where the contact slides: the forces whose
+    // work the budget compares with the stored energy and the friction
+    std::vector<double> f_spring, t_spring;
     std::vector<double> f_ext, t_ext;      // external and callback forces
     void reset(size_t n);
 };
@@ -28,10 +29,10 @@ struct Channels {
 // Sums over one force evaluation's contacts.
 struct EvaluationSums {
     double elastic_normal = 0, elastic_tangential = 0;
-    double sliding_loss = 0; // spring energy removed by the Coulomb cap
+    double slide_power = 0; // Coulomb friction's rate at sliding contacts, -sum Ft . v_t
+    double released = 0;    // energy of Hooke springs erased as their contacts opened
     // power of the contact forces (all, and by part) against the walls' velocities
-    double wall_power = 0, wall_power_damp_n = 0, wall_power_damp_t = 0, wall_power_slide = 0,
-           wall_power_spring = 0;
+    double wall_power = 0, wall_power_damp_n = 0, wall_power_damp_t = 0, wall_power_spring = 0;
     double virial[6] = {}; // particle pairs: sum of r_a F_b (xx yy zz xy xz yz)
 };
 
@@ -58,7 +59,7 @@ public:
     // by sliding as the normal force vanished.
     void opened(const double *shear, const LawConstants &law) {
         if (law.model == GRAN_HOOKE_HISTORY)
-            sums_.sliding_loss += 0.5 * law.kt * (shear[0] * shear[0] + shear[1] * shear[1] + shear[2] * shear[2]);
+            sums_.released += 0.5 * law.kt * (shear[0] * shear[0] + shear[1] * shear[1] + shear[2] * shear[2]);
     }
 
     const std::vector<gran_contact> &records() const { return records_; }
@@ -90,10 +91,11 @@ void sorted_contacts(const std::vector<gran_contact> &records, gran_contact *out
 class EnergyLedger {
 public:
     void start() { *this = EnergyLedger(); }
-    // After an evaluation (setup says whether it began a gran_step call): book its
-    // sliding loss, and at a setup, the energy the caller changed since the last step.
+    // After an evaluation (setup says whether it began a gran_step call, dt is the
+    // step's otherwise): book its friction and the springs it let go, and at a setup,
+    // the energy the caller changed since the last step.
     void evaluated(const Particles &p, const Box &box, const double g[3], const Tracker &t,
-                   bool setup);
+                   bool setup, double dt);
     // Book the half kick about to be applied with the current forces.
     void half_kick(const Particles &p, const VelocityVerlet &verlet, const Tracker &t, double dt);
     // Remember the mechanical energy at the end of a gran_step call.

@@ -307,14 +307,12 @@ static void test_pour_balance_all_models(void **state) {
         /* the run poured and settled: the particles fell, and little motion is left */
         assert_true(e->gravitational < 0.0);
         if (!quick) assert_true(settled[m] < 0.01);
-        for (int k = 0; k < 3; ++k) {
-            const double slack = k == 2 ? 1e-4 : 1e-12;
-            if (!(res[m].lowest[k] >= -slack && res[m].drop[k] <= slack))
+        for (int k = 0; k < 3; ++k)
+            if (!(res[m].lowest[k] >= -1e-12 && res[m].drop[k] <= 1e-12))
                 fail_msg("%s: %s fell to %.3g of the scale (step %ld) and dropped by %.3g "
-                         "(step %ld); it must be >= 0 and nondecreasing (within %.0e)",
+                         "(step %ld); it must be >= 0 and nondecreasing",
                          gran_model_name(MODELS[m]), LOSS_NAMES[k], res[m].lowest[k],
-                         res[m].lowest_at[k], res[m].drop[k], res[m].drop_at[k], slack);
-        }
+                         res[m].lowest_at[k], res[m].drop[k], res[m].drop_at[k]);
         if (!(res[m].worst_balance <= 1e-6))
             fail_msg("%s: balance error %.3g of max(initial, |gravitational|) exceeds 1e-6",
                      gran_model_name(MODELS[m]), res[m].worst_balance);

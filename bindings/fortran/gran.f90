@@ -14,9 +14,16 @@
 !> - Arrays are Fortran-shaped: vectors x(3,n), scalars r(n), ids integer(c_int64_t) ids(n),
 !>   images integer(c_int32_t) image(3,n); n is taken from the array sizes. Getters need
 !>   size(x,2) >= gran_count(sys) and fill the first gran_count(sys) columns.
-!> - Flags: periodic(3), frozen and limit_damping are Fortran LOGICAL. dampflag stays an
-!>   INTEGER 0/1, as in the LAMMPS pair_style command.
+!> - Flags: periodic(3), frozen, limit_damping and track_contacts' on are Fortran LOGICAL.
+!>   dampflag stays an INTEGER 0/1, as in the LAMMPS pair_style command.
 !> - Ids are integer(c_int64_t); gran_step accepts a default or 64-bit integer count.
+!>   Types are integer(c_int32_t) types(n). Axes are numbered as in C, 0 (x) to 2 (z), and
+!>   wall ids count up from 0 (default INTEGER both).
+!> - Contact records and the energy budget are the bind(c) types gran_contact_t and
+!>   gran_energy_t; gran_get_contacts allocates its result to the number of contacts.
+!> - The post-force callback is a bind(c) function with the abstract interface
+!>   gran_post_force_fn, user data a type(c_ptr) (e.g. c_loc of a target); inside it,
+!>   gran_callback_system(sys) is the handle for the getters and gran_add_forces.
 module gran
     use, intrinsic :: iso_c_binding
     use, intrinsic :: iso_fortran_env, only: error_unit
@@ -25,7 +32,7 @@ module gran
 
     ! ---- public constants ----------------------------------------------------------
     integer(c_int), parameter, public :: GRAN_VERSION_MAJOR = 0
-    integer(c_int), parameter, public :: GRAN_VERSION_MINOR = 1
+    integer(c_int), parameter, public :: GRAN_VERSION_MINOR = 2
     integer(c_int), parameter, public :: GRAN_VERSION_PATCH = 0
     !> The C macro GRAN_VERSION_NUMBER, renamed: Fortran names are case-insensitive and
     !> gran_version_number() is the function giving the linked library's number.
@@ -41,11 +48,56 @@ module gran
     integer(c_int), parameter, public :: GRAN_ERR_FORMAT = 6
     integer(c_int), parameter, public :: GRAN_ERR_UNSTABLE = 7
     integer(c_int), parameter, public :: GRAN_ERR_INTERNAL = 8
+    integer(c_int), parameter, public :: GRAN_ERR_CALLBACK = 9
 
     integer(c_int), parameter, public :: GRAN_HOOKE = 0
     integer(c_int), parameter, public :: GRAN_HOOKE_HISTORY = 1
     integer(c_int), parameter, public :: GRAN_HERTZ_HISTORY = 2
     integer(c_int), parameter, public :: GRAN_HERTZIAN = 3
+
+    integer(c_int), parameter, public :: GRAN_CONTACT_PARTICLE = 0
+    integer(c_int), parameter, public :: GRAN_CONTACT_WALL = 1
+
+    !> struct gran_contact: one contact of the last force evaluation, as in gran.h (248
+    !> bytes). kind is GRAN_CONTACT_PARTICLE (j is a particle id; for pairs i < j) or
+    !> GRAN_CONTACT_WALL (j is the wall id); force (on i; a particle j gets -force) is the
+    !> sum of the four parts; normal is the unit vector from j to i.
+    type, bind(c), public :: gran_contact_t
+        integer(c_int64_t) :: i, j
+        integer(c_int32_t) :: kind, sliding
+        real(c_double) :: overlap
+        real(c_double) :: normal(3), force(3)
+        real(c_double) :: normal_elastic(3), normal_damping(3)
+        real(c_double) :: tangential_elastic(3), tangential_damping(3)
+        real(c_double) :: torque_i(3), torque_j(3), shear(3)
+    end type gran_contact_t
+
+    !> struct gran_energy: the energy budget, as in gran.h. The balance is
+    !> kinetic + elastic + gravitational + dissipated - work = initial + injected;
+    !> balance_error is its left side minus its right side.
+    type, bind(c), public :: gran_energy_t
+        real(c_double) :: kinetic_translational, kinetic_rotational
+        real(c_double) :: elastic_normal, elastic_tangential, gravitational
+        real(c_double) :: dissipated_normal, dissipated_tangential, dissipated_sliding
+        real(c_double) :: dissipated_numerical
+        real(c_double) :: work_walls, work_external, injected, initial, balance_error
+    end type gran_energy_t
+
+    !> The post-force callback (gran_post_force_fn), called after every force evaluation
+    !> of gran_step: write it as a bind(c) function with this interface. sys is the system
+    !> being stepped (gran_callback_system(sys) gives a handle to it, for the getters and
+    !> gran_add_forces), user the pointer given to gran_set_post_force_callback. Return 0
+    !> to go on; anything else ends gran_step after the current step with
+    !> GRAN_ERR_CALLBACK. Pass stat to the calls it makes: an error stop here would end
+    !> the program from inside the C library.
+    abstract interface
+        function gran_post_force_fn(sys, user) bind(c) result(r)
+            import :: c_ptr, c_int
+            type(c_ptr), value :: sys, user
+            integer(c_int) :: r
+        end function gran_post_force_fn
+    end interface
+    public :: gran_post_force_fn
 
     !> Opaque handle to one system. Default-initialized to "no system".
     type, public :: gran_system_t
@@ -65,6 +117,16 @@ module gran
     public :: gran_get_ids, gran_get_positions, gran_get_images, gran_get_velocities
     public :: gran_get_omegas, gran_get_forces, gran_get_torques, gran_get_radii
     public :: gran_get_masses, gran_get_energy, gran_contact_count, gran_neighbor_count
+    public :: gran_add_wall_plane, gran_add_wall_cylinder, gran_wall_count
+    public :: gran_set_wall_pair_style, gran_set_wall_pair_style_name, gran_set_wall_tangential
+    public :: gran_set_wall_wiggle, gran_set_wall_shear, gran_get_wall_force, gran_get_wall_motion
+    public :: gran_insert_random, gran_remove_particles, gran_remove_in_region
+    public :: gran_set_types, gran_get_types, gran_set_frozen_type
+    public :: gran_set_external, gran_clear_external, gran_set_post_force_callback
+    public :: gran_add_forces, gran_callback_system
+    public :: gran_track_contacts, gran_get_contacts, gran_get_contact_history
+    public :: gran_set_contact_history, gran_get_wall_contact_history
+    public :: gran_set_wall_contact_history, gran_get_energy_budget, gran_get_stress
 
     !> gran_set_pair_style(sys, model, kn, gamma_n, xmu, dampflag [, stat, errmsg]):
     !> model is GRAN_HOOKE... or a LAMMPS style name such as 'gran/hooke/history'.
@@ -76,6 +138,12 @@ module gran
     interface gran_step
         module procedure step_i64, step_i32
     end interface gran_step
+
+    !> gran_set_wall_pair_style(sys, wall_id, model, kn, gamma_n, xmu, dampflag [, stat,
+    !> errmsg]): model is GRAN_HOOKE... or a LAMMPS style name, as for gran_set_pair_style.
+    interface gran_set_wall_pair_style
+        module procedure set_wall_pair_style_id, gran_set_wall_pair_style_name
+    end interface gran_set_wall_pair_style
 
     ! ---- the C functions -----------------------------------------------------------
     interface
@@ -194,7 +262,7 @@ module gran
             import :: c_ptr, c_int, c_int64_t
             type(c_ptr), value :: sys
             integer(c_int64_t), value :: id
-            integer(c_int), intent(out) :: frozen
+            integer(c_int), intent(inout) :: frozen
             integer(c_int) :: st
         end function
         function c_gran_count(sys) bind(c, name='gran_count') result(n)
@@ -297,7 +365,7 @@ module gran
         function c_gran_get_energy(sys, ket, ker) bind(c, name='gran_get_energy') result(st)
             import :: c_ptr, c_int, c_double
             type(c_ptr), value :: sys
-            real(c_double), intent(out) :: ket, ker
+            real(c_double), intent(inout) :: ket, ker ! keep the zeros set before a failure
             integer(c_int) :: st
         end function
         function c_gran_contact_count(sys) bind(c, name='gran_contact_count') result(n)
@@ -309,6 +377,214 @@ module gran
             import :: c_ptr, c_size_t
             type(c_ptr), value :: sys
             integer(c_size_t) :: n
+        end function
+        ! ---- walls
+        function c_gran_add_wall_plane(sys, axis, position, side, wall_id) &
+                bind(c, name='gran_add_wall_plane') result(st)
+            import :: c_ptr, c_int, c_double
+            type(c_ptr), value :: sys
+            integer(c_int), value :: axis, side
+            real(c_double), value :: position
+            integer(c_int), intent(inout) :: wall_id ! unchanged on failure
+            integer(c_int) :: st
+        end function
+        function c_gran_add_wall_cylinder(sys, axis, c1, c2, radius, wall_id) &
+                bind(c, name='gran_add_wall_cylinder') result(st)
+            import :: c_ptr, c_int, c_double
+            type(c_ptr), value :: sys
+            integer(c_int), value :: axis
+            real(c_double), value :: c1, c2, radius
+            integer(c_int), intent(inout) :: wall_id ! unchanged on failure
+            integer(c_int) :: st
+        end function
+        function c_gran_wall_count(sys) bind(c, name='gran_wall_count') result(n)
+            import :: c_ptr, c_size_t
+            type(c_ptr), value :: sys
+            integer(c_size_t) :: n
+        end function
+        function c_gran_set_wall_pair_style(sys, wall_id, model, kn, gamma_n, xmu, dampflag) &
+                bind(c, name='gran_set_wall_pair_style') result(st)
+            import :: c_ptr, c_int, c_double
+            type(c_ptr), value :: sys
+            integer(c_int), value :: wall_id, model, dampflag
+            real(c_double), value :: kn, gamma_n, xmu
+            integer(c_int) :: st
+        end function
+        function c_gran_set_wall_tangential(sys, wall_id, kt, gamma_t) &
+                bind(c, name='gran_set_wall_tangential') result(st)
+            import :: c_ptr, c_int, c_double
+            type(c_ptr), value :: sys
+            integer(c_int), value :: wall_id
+            real(c_double), value :: kt, gamma_t
+            integer(c_int) :: st
+        end function
+        function c_gran_set_wall_wiggle(sys, wall_id, axis, amplitude, period) &
+                bind(c, name='gran_set_wall_wiggle') result(st)
+            import :: c_ptr, c_int, c_double
+            type(c_ptr), value :: sys
+            integer(c_int), value :: wall_id, axis
+            real(c_double), value :: amplitude, period
+            integer(c_int) :: st
+        end function
+        function c_gran_set_wall_shear(sys, wall_id, axis, velocity) &
+                bind(c, name='gran_set_wall_shear') result(st)
+            import :: c_ptr, c_int, c_double
+            type(c_ptr), value :: sys
+            integer(c_int), value :: wall_id, axis
+            real(c_double), value :: velocity
+            integer(c_int) :: st
+        end function
+        function c_gran_get_wall_force(sys, wall_id, f) bind(c, name='gran_get_wall_force') &
+                result(st)
+            import :: c_ptr, c_int, c_double
+            type(c_ptr), value :: sys
+            integer(c_int), value :: wall_id
+            real(c_double), intent(out) :: f(3)
+            integer(c_int) :: st
+        end function
+        function c_gran_get_wall_motion(sys, wall_id, d, v) &
+                bind(c, name='gran_get_wall_motion') result(st)
+            import :: c_ptr, c_int, c_double
+            type(c_ptr), value :: sys
+            integer(c_int), value :: wall_id
+            real(c_double), intent(out) :: d(3), v(3)
+            integer(c_int) :: st
+        end function
+        ! ---- insertion, removal, types
+        function c_gran_insert_random(sys, lo, hi, n, rmin, rmax, density, v, seed, ids, &
+                inserted) bind(c, name='gran_insert_random') result(st)
+            import :: c_ptr, c_int, c_double, c_size_t, c_int64_t
+            type(c_ptr), value :: sys, v, ids
+            real(c_double), intent(in) :: lo(3), hi(3)
+            integer(c_size_t), value :: n
+            real(c_double), value :: rmin, rmax, density
+            integer(c_int64_t), value :: seed ! uint64_t in C: the same bits
+            integer(c_size_t), intent(inout) :: inserted
+            integer(c_int) :: st
+        end function
+        function c_gran_remove_particles(sys, n, ids) bind(c, name='gran_remove_particles') &
+                result(st)
+            import :: c_ptr, c_int, c_size_t
+            type(c_ptr), value :: sys, ids
+            integer(c_size_t), value :: n
+            integer(c_int) :: st
+        end function
+        function c_gran_remove_in_region(sys, lo, hi, removed) &
+                bind(c, name='gran_remove_in_region') result(st)
+            import :: c_ptr, c_int, c_double, c_size_t
+            type(c_ptr), value :: sys
+            real(c_double), intent(in) :: lo(3), hi(3)
+            integer(c_size_t), intent(inout) :: removed
+            integer(c_int) :: st
+        end function
+        function c_gran_set_types(sys, types, n) bind(c, name='gran_set_types') result(st)
+            import :: c_ptr, c_int, c_size_t
+            type(c_ptr), value :: sys, types
+            integer(c_size_t), value :: n
+            integer(c_int) :: st
+        end function
+        function c_gran_get_types(sys, types, n) bind(c, name='gran_get_types') result(st)
+            import :: c_ptr, c_int, c_size_t
+            type(c_ptr), value :: sys, types
+            integer(c_size_t), value :: n
+            integer(c_int) :: st
+        end function
+        function c_gran_set_frozen_type(sys, ptype, frozen) &
+                bind(c, name='gran_set_frozen_type') result(st)
+            import :: c_ptr, c_int, c_int32_t
+            type(c_ptr), value :: sys
+            integer(c_int32_t), value :: ptype
+            integer(c_int), value :: frozen
+            integer(c_int) :: st
+        end function
+        ! ---- external forces and the post-force callback
+        function c_gran_set_external(sys, f, torque, n) bind(c, name='gran_set_external') &
+                result(st)
+            import :: c_ptr, c_int, c_size_t
+            type(c_ptr), value :: sys, f, torque
+            integer(c_size_t), value :: n
+            integer(c_int) :: st
+        end function
+        function c_gran_clear_external(sys) bind(c, name='gran_clear_external') result(st)
+            import :: c_ptr, c_int
+            type(c_ptr), value :: sys
+            integer(c_int) :: st
+        end function
+        function c_gran_set_post_force_callback(sys, fn, user) &
+                bind(c, name='gran_set_post_force_callback') result(st)
+            import :: c_ptr, c_funptr, c_int
+            type(c_ptr), value :: sys, user
+            type(c_funptr), value :: fn
+            integer(c_int) :: st
+        end function
+        function c_gran_add_forces(sys, f, torque, n) bind(c, name='gran_add_forces') result(st)
+            import :: c_ptr, c_int, c_size_t
+            type(c_ptr), value :: sys, f, torque
+            integer(c_size_t), value :: n
+            integer(c_int) :: st
+        end function
+        ! ---- contacts, energy budget, stress
+        function c_gran_track_contacts(sys, on) bind(c, name='gran_track_contacts') result(st)
+            import :: c_ptr, c_int
+            type(c_ptr), value :: sys
+            integer(c_int), value :: on
+            integer(c_int) :: st
+        end function
+        function c_gran_get_contacts(sys, out, capacity, count) &
+                bind(c, name='gran_get_contacts') result(st)
+            import :: c_ptr, c_int, c_size_t
+            type(c_ptr), value :: sys, out
+            integer(c_size_t), value :: capacity
+            integer(c_size_t), intent(inout) :: count
+            integer(c_int) :: st
+        end function
+        ! gran_get/set_contact_history share (sys, int64 i, int64 j, double shear[3])
+        function c_gran_get_contact_history(sys, i, j, shear) &
+                bind(c, name='gran_get_contact_history') result(st)
+            import :: c_ptr, c_int, c_int64_t, c_double
+            type(c_ptr), value :: sys
+            integer(c_int64_t), value :: i, j
+            real(c_double), intent(out) :: shear(3)
+            integer(c_int) :: st
+        end function
+        function c_gran_set_contact_history(sys, i, j, shear) &
+                bind(c, name='gran_set_contact_history') result(st)
+            import :: c_ptr, c_int, c_int64_t, c_double
+            type(c_ptr), value :: sys
+            integer(c_int64_t), value :: i, j
+            real(c_double), intent(in) :: shear(3)
+            integer(c_int) :: st
+        end function
+        function c_gran_get_wall_contact_history(sys, id, wall_id, shear) &
+                bind(c, name='gran_get_wall_contact_history') result(st)
+            import :: c_ptr, c_int, c_int64_t, c_double
+            type(c_ptr), value :: sys
+            integer(c_int64_t), value :: id
+            integer(c_int), value :: wall_id
+            real(c_double), intent(out) :: shear(3)
+            integer(c_int) :: st
+        end function
+        function c_gran_set_wall_contact_history(sys, id, wall_id, shear) &
+                bind(c, name='gran_set_wall_contact_history') result(st)
+            import :: c_ptr, c_int, c_int64_t, c_double
+            type(c_ptr), value :: sys
+            integer(c_int64_t), value :: id
+            integer(c_int), value :: wall_id
+            real(c_double), intent(in) :: shear(3)
+            integer(c_int) :: st
+        end function
+        function c_gran_get_energy_budget(sys, e) bind(c, name='gran_get_energy_budget') &
+                result(st)
+            import :: c_ptr, c_int, gran_energy_t
+            type(c_ptr), value :: sys
+            type(gran_energy_t), intent(inout) :: e
+            integer(c_int) :: st
+        end function
+        function c_gran_get_stress(sys, s) bind(c, name='gran_get_stress') result(st)
+            import :: c_ptr, c_int, c_double
+            type(c_ptr), value :: sys
+            real(c_double), intent(out) :: s(6)
+            integer(c_int) :: st
         end function
     end interface
 
@@ -906,5 +1182,489 @@ contains
         integer(c_int64_t) :: n
         n = int(c_gran_neighbor_count(sys%ptr), c_int64_t)
     end function gran_neighbor_count
+
+    ! ---- walls ---------------------------------------------------------------------
+    ! Axes are numbered as in C, 0 (x), 1 (y), 2 (z); wall ids count up from 0.
+
+    !> A plane normal to axis at coordinate position; particles on its high side for
+    !> side = +1 (a floor), on its low side for -1 (a ceiling). wall_id receives its id.
+    subroutine gran_add_wall_plane(sys, axis, position, side, wall_id, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        integer, intent(in) :: axis, side
+        real(c_double), intent(in) :: position
+        integer, intent(out), optional :: wall_id
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        integer(c_int) :: w
+        w = -1
+        call check(sys, c_gran_add_wall_plane(sys%ptr, int(axis, c_int), position, &
+            int(side, c_int), w), 'gran_add_wall_plane', stat, errmsg)
+        if (present(wall_id)) wall_id = int(w)
+    end subroutine gran_add_wall_plane
+
+    !> A cylinder along axis with the particles inside; (c1, c2) is its center in the other
+    !> two coordinates in cyclic order: (y, z) for axis 0, (z, x) for 1, (x, y) for 2.
+    subroutine gran_add_wall_cylinder(sys, axis, c1, c2, radius, wall_id, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        integer, intent(in) :: axis
+        real(c_double), intent(in) :: c1, c2, radius
+        integer, intent(out), optional :: wall_id
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        integer(c_int) :: w
+        w = -1
+        call check(sys, c_gran_add_wall_cylinder(sys%ptr, int(axis, c_int), c1, c2, radius, w), &
+            'gran_add_wall_cylinder', stat, errmsg)
+        if (present(wall_id)) wall_id = int(w)
+    end subroutine gran_add_wall_cylinder
+
+    !> Number of walls (0 for a null handle).
+    function gran_wall_count(sys) result(n)
+        type(gran_system_t), intent(in) :: sys
+        integer(c_int64_t) :: n
+        n = int(c_gran_wall_count(sys%ptr), c_int64_t)
+    end function gran_wall_count
+
+    subroutine set_wall_pair_style_id(sys, wall_id, model, kn, gamma_n, xmu, dampflag, stat, &
+            errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        integer, intent(in) :: wall_id, model, dampflag
+        real(c_double), intent(in) :: kn, gamma_n, xmu
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call check(sys, c_gran_set_wall_pair_style(sys%ptr, int(wall_id, c_int), &
+            int(model, c_int), kn, gamma_n, xmu, int(dampflag, c_int)), &
+            'gran_set_wall_pair_style', stat, errmsg)
+    end subroutine set_wall_pair_style_id
+
+    !> As gran_set_wall_pair_style, with the model given by its LAMMPS name.
+    subroutine gran_set_wall_pair_style_name(sys, wall_id, name, kn, gamma_n, xmu, dampflag, &
+            stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        integer, intent(in) :: wall_id, dampflag
+        character(len=*), intent(in) :: name
+        real(c_double), intent(in) :: kn, gamma_n, xmu
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        integer :: model, st
+        call gran_model_from_name(name, model, st)
+        if (st /= GRAN_OK) then
+            call finish(int(st, c_int), 'gran_set_wall_pair_style_name', 'unknown pair style "'// &
+                trim(name)//'"; use e.g. gran/hooke, gran/hooke/history, gran/hertz/history', &
+                stat, errmsg)
+            return
+        end if
+        call set_wall_pair_style_id(sys, wall_id, model, kn, gamma_n, xmu, dampflag, stat, errmsg)
+    end subroutine gran_set_wall_pair_style_name
+
+    subroutine gran_set_wall_tangential(sys, wall_id, kt, gamma_t, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        integer, intent(in) :: wall_id
+        real(c_double), intent(in) :: kt, gamma_t
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call check(sys, c_gran_set_wall_tangential(sys%ptr, int(wall_id, c_int), kt, gamma_t), &
+            'gran_set_wall_tangential', stat, errmsg)
+    end subroutine gran_set_wall_tangential
+
+    !> Displacement A - A cos(2 pi t / period) along axis, t counted from this call.
+    subroutine gran_set_wall_wiggle(sys, wall_id, axis, amplitude, period, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        integer, intent(in) :: wall_id, axis
+        real(c_double), intent(in) :: amplitude, period
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call check(sys, c_gran_set_wall_wiggle(sys%ptr, int(wall_id, c_int), int(axis, c_int), &
+            amplitude, period), 'gran_set_wall_wiggle', stat, errmsg)
+    end subroutine gran_set_wall_wiggle
+
+    subroutine gran_set_wall_shear(sys, wall_id, axis, velocity, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        integer, intent(in) :: wall_id, axis
+        real(c_double), intent(in) :: velocity
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call check(sys, c_gran_set_wall_shear(sys%ptr, int(wall_id, c_int), int(axis, c_int), &
+            velocity), 'gran_set_wall_shear', stat, errmsg)
+    end subroutine gran_set_wall_shear
+
+    !> f(3): the force the particles exerted on the wall at the last force evaluation.
+    subroutine gran_get_wall_force(sys, wall_id, f, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        integer, intent(in) :: wall_id
+        real(c_double), intent(inout) :: f(:)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        real(c_double) :: f3(3)
+        integer(c_int) :: st
+        if (.not. len_ok(size(f), 3, 'gran_get_wall_force', 'f', stat, errmsg)) return
+        st = c_gran_get_wall_force(sys%ptr, int(wall_id, c_int), f3)
+        if (st == GRAN_OK) f = f3
+        call check(sys, st, 'gran_get_wall_force', stat, errmsg)
+    end subroutine gran_get_wall_force
+
+    !> displacement(3) from where the wall was added and velocity(3), both optional.
+    subroutine gran_get_wall_motion(sys, wall_id, displacement, velocity, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        integer, intent(in) :: wall_id
+        real(c_double), intent(inout), optional :: displacement(:), velocity(:)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        character(len=*), parameter :: fn = 'gran_get_wall_motion'
+        real(c_double) :: d(3), v(3)
+        integer(c_int) :: st
+        if (present(displacement)) then
+            if (.not. len_ok(size(displacement), 3, fn, 'displacement', stat, errmsg)) return
+        end if
+        if (present(velocity)) then
+            if (.not. len_ok(size(velocity), 3, fn, 'velocity', stat, errmsg)) return
+        end if
+        st = c_gran_get_wall_motion(sys%ptr, int(wall_id, c_int), d, v)
+        if (st == GRAN_OK) then
+            if (present(displacement)) displacement = d
+            if (present(velocity)) velocity = v
+        end if
+        call check(sys, st, fn, stat, errmsg)
+    end subroutine gran_get_wall_motion
+
+    ! ---- insertion, removal, types -------------------------------------------------
+
+    !> Up to n spheres at random, non-overlapping places in the region [lo(3), hi(3)],
+    !> radii uniform in [rmin, rmax]; the same seed gives the same spheres. Optional: v(3)
+    !> for all (zero when absent), ids(>= n) receiving the new ids, inserted their number.
+    subroutine gran_insert_random(sys, lo, hi, n, rmin, rmax, density, seed, v, ids, inserted, &
+            stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        real(c_double), intent(in) :: lo(:), hi(:)
+        integer, intent(in) :: n
+        real(c_double), intent(in) :: rmin, rmax, density
+        integer(c_int64_t), intent(in) :: seed
+        real(c_double), intent(in), target, optional :: v(:)
+        integer(c_int64_t), intent(inout), target, contiguous, optional :: ids(:)
+        integer, intent(out), optional :: inserted
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        character(len=*), parameter :: fn = 'gran_insert_random'
+        real(c_double) :: l(3), h(3)
+        real(c_double), target :: v3(3)
+        type(c_ptr) :: pv, pid
+        integer(c_size_t) :: done
+        character(len=32) :: b1, b2
+        if (present(inserted)) inserted = 0
+        if (.not. len_ok(size(lo), 3, fn, 'lo', stat, errmsg)) return
+        if (.not. len_ok(size(hi), 3, fn, 'hi', stat, errmsg)) return
+        if (n < 0) then
+            write (b1, '(i0)') n
+            call finish(GRAN_ERR_INVALID, fn, 'n = '//trim(b1)//' must be >= 0', stat, errmsg)
+            return
+        end if
+        pv = c_null_ptr
+        if (present(v)) then
+            if (.not. len_ok(size(v), 3, fn, 'v', stat, errmsg)) return
+            v3 = v
+            pv = c_loc(v3)
+        end if
+        pid = c_null_ptr
+        if (present(ids)) then
+            if (size(ids) < n) then
+                write (b1, '(i0)') size(ids)
+                write (b2, '(i0)') n
+                call finish(GRAN_ERR_INVALID, fn, 'ids has '//trim(b1)// &
+                    ' elements; it needs room for n = '//trim(b2), stat, errmsg)
+                return
+            end if
+            if (size(ids) > 0) pid = c_loc(ids)
+        end if
+        l = lo
+        h = hi
+        done = 0
+        call check(sys, c_gran_insert_random(sys%ptr, l, h, int(n, c_size_t), rmin, rmax, &
+            density, pv, seed, pid, done), fn, stat, errmsg)
+        if (present(inserted)) inserted = int(done)
+    end subroutine gran_insert_random
+
+    !> Remove the particles ids(:), all-or-nothing; the others keep their ids.
+    subroutine gran_remove_particles(sys, ids, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        integer(c_int64_t), intent(in), target, contiguous :: ids(:)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        type(c_ptr) :: p
+        p = c_null_ptr
+        if (size(ids) > 0) p = c_loc(ids)
+        call check(sys, c_gran_remove_particles(sys%ptr, int(size(ids), c_size_t), p), &
+            'gran_remove_particles', stat, errmsg)
+    end subroutine gran_remove_particles
+
+    !> Remove every particle whose center lies in [lo(3), hi(3)); removed gets the number.
+    subroutine gran_remove_in_region(sys, lo, hi, removed, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        real(c_double), intent(in) :: lo(:), hi(:)
+        integer, intent(out), optional :: removed
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        real(c_double) :: l(3), h(3)
+        integer(c_size_t) :: k
+        if (present(removed)) removed = 0
+        if (.not. len_ok(size(lo), 3, 'gran_remove_in_region', 'lo', stat, errmsg)) return
+        if (.not. len_ok(size(hi), 3, 'gran_remove_in_region', 'hi', stat, errmsg)) return
+        l = lo
+        h = hi
+        k = 0
+        call check(sys, c_gran_remove_in_region(sys%ptr, l, h, k), 'gran_remove_in_region', &
+            stat, errmsg)
+        if (present(removed)) removed = int(k)
+    end subroutine gran_remove_in_region
+
+    !> types(gran_count(sys)) in id order.
+    subroutine gran_set_types(sys, types, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        integer(c_int32_t), intent(in), target, contiguous :: types(:)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        integer(c_int32_t), target :: dummy(1)
+        if (size(types) == 0) then
+            call check(sys, c_gran_set_types(sys%ptr, c_loc(dummy), 0_c_size_t), &
+                'gran_set_types', stat, errmsg)
+        else
+            call check(sys, c_gran_set_types(sys%ptr, c_loc(types), int(size(types), c_size_t)), &
+                'gran_set_types', stat, errmsg)
+        end if
+    end subroutine gran_set_types
+
+    !> types(>= gran_count(sys)); the first gran_count(sys) are filled.
+    subroutine gran_get_types(sys, types, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        integer(c_int32_t), intent(inout), target, contiguous :: types(:)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        integer(c_int32_t), target :: dummy(1)
+        if (size(types) == 0) then
+            call check(sys, c_gran_get_types(sys%ptr, c_loc(dummy), 0_c_size_t), &
+                'gran_get_types', stat, errmsg)
+        else
+            call check(sys, c_gran_get_types(sys%ptr, c_loc(types), int(size(types), c_size_t)), &
+                'gran_get_types', stat, errmsg)
+        end if
+    end subroutine gran_get_types
+
+    !> Freeze or release every particle that has type particle_type now.
+    subroutine gran_set_frozen_type(sys, particle_type, frozen, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        integer, intent(in) :: particle_type
+        logical, intent(in) :: frozen
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call check(sys, c_gran_set_frozen_type(sys%ptr, int(particle_type, c_int32_t), &
+            merge(1_c_int, 0_c_int, frozen)), 'gran_set_frozen_type', stat, errmsg)
+    end subroutine gran_set_frozen_type
+
+    ! ---- external forces and the post-force callback -------------------------------
+
+    !> Shared body of gran_set_external (which 1) and gran_add_forces (2): f(3,n) and
+    !> torque(3,n) optional (absent: none), n = gran_count(sys).
+    subroutine forces_call(sys, which, fn, f, torque, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        integer, intent(in) :: which
+        character(len=*), intent(in) :: fn
+        real(c_double), intent(in), target, contiguous, optional :: f(:, :), torque(:, :)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        type(c_ptr) :: pf, pt
+        integer :: n
+        integer(c_int) :: st
+        n = int(gran_count(sys))
+        pf = c_null_ptr
+        pt = c_null_ptr
+        if (present(f)) then
+            if (.not. shape_ok(size(f, 1), size(f, 2), -1, fn, 'f', stat, errmsg)) return
+            n = size(f, 2)
+            if (n > 0) pf = c_loc(f)
+        end if
+        if (present(torque)) then
+            if (present(f)) then
+                if (.not. shape_ok(size(torque, 1), size(torque, 2), n, fn, 'torque', stat, &
+                    errmsg)) return
+            else
+                if (.not. shape_ok(size(torque, 1), size(torque, 2), -1, fn, 'torque', stat, &
+                    errmsg)) return
+                n = size(torque, 2)
+            end if
+            if (n > 0) pt = c_loc(torque)
+        end if
+        if (which == 1) then
+            st = c_gran_set_external(sys%ptr, pf, pt, int(n, c_size_t))
+        else
+            st = c_gran_add_forces(sys%ptr, pf, pt, int(n, c_size_t))
+        end if
+        call check(sys, st, fn, stat, errmsg)
+    end subroutine forces_call
+
+    !> Hold f(3,n) and torque(3,n) (either optional) on the particles, n = gran_count(sys),
+    !> added at every force evaluation until changed or cleared.
+    subroutine gran_set_external(sys, f, torque, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        real(c_double), intent(in), contiguous, optional :: f(:, :), torque(:, :)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call forces_call(sys, 1, 'gran_set_external', f, torque, stat, errmsg)
+    end subroutine gran_set_external
+
+    subroutine gran_clear_external(sys, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call check(sys, c_gran_clear_external(sys%ptr), 'gran_clear_external', stat, errmsg)
+    end subroutine gran_clear_external
+
+    !> Install fn (see gran_post_force_fn), called with user (default c_null_ptr) after
+    !> every force evaluation; without fn, remove the callback.
+    subroutine gran_set_post_force_callback(sys, fn, user, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        procedure(gran_post_force_fn), optional :: fn
+        type(c_ptr), intent(in), optional :: user
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        type(c_funptr) :: pf
+        type(c_ptr) :: pu
+        pf = c_null_funptr
+        if (present(fn)) pf = c_funloc(fn)
+        pu = c_null_ptr
+        if (present(user)) pu = user
+        call check(sys, c_gran_set_post_force_callback(sys%ptr, pf, pu), &
+            'gran_set_post_force_callback', stat, errmsg)
+    end subroutine gran_set_post_force_callback
+
+    !> From the post-force callback only: add f(3,n) and torque(3,n) (either optional) to
+    !> the current force evaluation. sys is intent(in) so that gran_callback_system(sys)
+    !> can be passed directly.
+    subroutine gran_add_forces(sys, f, torque, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        real(c_double), intent(in), contiguous, optional :: f(:, :), torque(:, :)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call forces_call(sys, 2, 'gran_add_forces', f, torque, stat, errmsg)
+    end subroutine gran_add_forces
+
+    !> The handle of the system a post-force callback is given as its sys argument. It
+    !> borrows that system: never gran_destroy it.
+    function gran_callback_system(ptr) result(sys)
+        type(c_ptr), intent(in) :: ptr
+        type(gran_system_t) :: sys
+        sys%ptr = ptr
+    end function gran_callback_system
+
+    ! ---- contacts, energy budget, stress -------------------------------------------
+
+    subroutine gran_track_contacts(sys, on, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        logical, intent(in) :: on
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call check(sys, c_gran_track_contacts(sys%ptr, merge(1_c_int, 0_c_int, on)), &
+            'gran_track_contacts', stat, errmsg)
+    end subroutine gran_track_contacts
+
+    !> Every contact of the last force evaluation, ordered particle pairs first (by i, j),
+    !> then particle-wall contacts; contacts is allocated to their number (0 on failure).
+    subroutine gran_get_contacts(sys, contacts, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        type(gran_contact_t), allocatable, target, intent(out) :: contacts(:)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        integer(c_size_t) :: n, filled
+        integer(c_int) :: st
+        n = 0
+        st = c_gran_get_contacts(sys%ptr, c_null_ptr, 0_c_size_t, n)
+        if (st /= GRAN_OK) n = 0
+        allocate (contacts(n))
+        if (n > 0) st = c_gran_get_contacts(sys%ptr, c_loc(contacts), n, filled)
+        call check(sys, st, 'gran_get_contacts', stat, errmsg)
+    end subroutine gran_get_contacts
+
+    !> shear(3) of the pair (i, j), oriented for the normal from j to i; zero if apart.
+    subroutine gran_get_contact_history(sys, i, j, shear, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        integer(c_int64_t), intent(in) :: i, j
+        real(c_double), intent(inout) :: shear(:)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        real(c_double) :: s3(3)
+        integer(c_int) :: st
+        if (.not. len_ok(size(shear), 3, 'gran_get_contact_history', 'shear', stat, errmsg)) return
+        st = c_gran_get_contact_history(sys%ptr, i, j, s3)
+        if (st == GRAN_OK) shear = s3
+        call check(sys, st, 'gran_get_contact_history', stat, errmsg)
+    end subroutine gran_get_contact_history
+
+    !> Set the shear(3) of the pair (i, j) for the next step.
+    subroutine gran_set_contact_history(sys, i, j, shear, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        integer(c_int64_t), intent(in) :: i, j
+        real(c_double), intent(in) :: shear(:)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        real(c_double) :: s3(3)
+        if (.not. len_ok(size(shear), 3, 'gran_set_contact_history', 'shear', stat, errmsg)) return
+        s3 = shear
+        call check(sys, c_gran_set_contact_history(sys%ptr, i, j, s3), &
+            'gran_set_contact_history', stat, errmsg)
+    end subroutine gran_set_contact_history
+
+    !> shear(3) of particle id on a wall; zero if they do not touch.
+    subroutine gran_get_wall_contact_history(sys, id, wall_id, shear, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        integer(c_int64_t), intent(in) :: id
+        integer, intent(in) :: wall_id
+        real(c_double), intent(inout) :: shear(:)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        character(len=*), parameter :: fn = 'gran_get_wall_contact_history'
+        real(c_double) :: s3(3)
+        integer(c_int) :: st
+        if (.not. len_ok(size(shear), 3, fn, 'shear', stat, errmsg)) return
+        st = c_gran_get_wall_contact_history(sys%ptr, id, int(wall_id, c_int), s3)
+        if (st == GRAN_OK) shear = s3
+        call check(sys, st, fn, stat, errmsg)
+    end subroutine gran_get_wall_contact_history
+
+    subroutine gran_set_wall_contact_history(sys, id, wall_id, shear, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        integer(c_int64_t), intent(in) :: id
+        integer, intent(in) :: wall_id
+        real(c_double), intent(in) :: shear(:)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        character(len=*), parameter :: fn = 'gran_set_wall_contact_history'
+        real(c_double) :: s3(3)
+        if (.not. len_ok(size(shear), 3, fn, 'shear', stat, errmsg)) return
+        s3 = shear
+        call check(sys, c_gran_set_wall_contact_history(sys%ptr, id, int(wall_id, c_int), s3), &
+            fn, stat, errmsg)
+    end subroutine gran_set_wall_contact_history
+
+    subroutine gran_get_energy_budget(sys, e, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        type(gran_energy_t), intent(out) :: e
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        e = gran_energy_t(0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0)
+        call check(sys, c_gran_get_energy_budget(sys%ptr, e), 'gran_get_energy_budget', &
+            stat, errmsg)
+    end subroutine gran_get_energy_budget
+
+    !> s(6): the pressure tensor xx, yy, zz, xy, xz, yz (compression positive).
+    subroutine gran_get_stress(sys, s, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        real(c_double), intent(inout) :: s(:)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        real(c_double) :: s6(6)
+        integer(c_int) :: st
+        if (.not. len_ok(size(s), 6, 'gran_get_stress', 's', stat, errmsg)) return
+        st = c_gran_get_stress(sys%ptr, s6)
+        if (st == GRAN_OK) s = s6
+        call check(sys, st, 'gran_get_stress', stat, errmsg)
+    end subroutine gran_get_stress
 
 end module gran

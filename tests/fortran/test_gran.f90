@@ -10,6 +10,17 @@ program test_gran
 
     integer :: npass = 0, nfail = 0
     character(len=512) :: arg
+    !> the test sphere (density 1) and the distance of a pressed pair (make_pressed_pair)
+    real(c_double), parameter :: r0 = 0.5d0, d0 = 0.99d0
+    real(c_double), parameter :: mass = 4d0 / 3d0 * acos(-1d0) * r0**3
+
+    interface
+        function push_callback(sys, user) bind(c) result(r)
+            import :: c_ptr, c_int
+            type(c_ptr), value :: sys, user
+            integer(c_int) :: r
+        end function push_callback
+    end interface
 
     if (command_argument_count() >= 1) then
         call get_command_argument(1, arg)
@@ -22,6 +33,16 @@ program test_gran
     call test_bad_input()
     call test_destroyed()
     call test_error_stop()
+    call test_struct_layout()
+    call test_floor_wall()
+    call test_wall_contact_history()
+    call test_moving_floor()
+    call test_cylinder_wall()
+    call test_bad_walls()
+    call test_insert_remove_types()
+    call test_external_and_callback()
+    call test_contacts_and_stress()
+    call test_energy_budget()
 
     write (*, '(i0,a,i0,a)') npass, ' passed, ', nfail, ' failed'
     if (nfail > 0) error stop 1
@@ -288,4 +309,417 @@ contains
         stop 0
     end subroutine error_stop_child
 
+    ! ---- the 0.2 API -----------------------------------------------------------------
+
+    !> One sphere (radius r0, density 1) just touching a floor (wall 0 at z = 0) under
+    !> gravity -g z; x, y periodic. sqrt(kn/m) = 138 and gamma_n/2 = 100: contacts settle
+    !> to rounding within 2000 steps, and dt is 1/165 of the contact time.
+    subroutine make_floor(sys, g, xmu)
+        type(gran_system_t), intent(out) :: sys
+        real(c_double), intent(in) :: g, xmu
+        integer :: w
+        call gran_create(sys)
+        call gran_set_box(sys, [0d0, 0d0, 0d0], [10d0, 10d0, 10d0], [.true., .true., .false.])
+        call gran_set_timestep(sys, 2d-4)
+        call gran_set_pair_style(sys, GRAN_HOOKE_HISTORY, 1d4, 200d0, xmu, 1)
+        call gran_set_gravity(sys, [0d0, 0d0, -g])
+        call gran_add_wall_plane(sys, 2, 0d0, 1, w)
+        call gran_add_particles(sys, reshape([5d0, 5d0, r0], [3, 1]), [r0], [1d0])
+    end subroutine make_floor
+
+    !> Two spheres d0 apart along x, held at overlap 2 r0 - d0 by opposite forces
+    !> kn (2 r0 - d0), so that they stay at rest (to rounding).
+    subroutine make_pressed_pair(sys, model)
+        type(gran_system_t), intent(out) :: sys
+        integer, intent(in) :: model
+        real(c_double) :: f
+        call gran_create(sys)
+        call gran_set_box(sys, [0d0, 0d0, 0d0], [4d0, 4d0, 4d0], [.false., .false., .false.])
+        call gran_set_timestep(sys, 1d-4)
+        call gran_set_pair_style(sys, model, 1d4, 50d0, 0.5d0, 1)
+        call gran_add_particles(sys, reshape([1.5d0, 2d0, 2d0, 1.5d0 + d0, 2d0, 2d0], [3, 2]), &
+            [r0, r0], [1d0, 1d0])
+        f = 1d4 * (2 * r0 - d0)
+        call gran_set_external(sys, reshape([f, 0d0, 0d0, -f, 0d0, 0d0], [3, 2]))
+    end subroutine make_pressed_pair
+
+    subroutine test_struct_layout()
+        type(gran_contact_t) :: c
+        type(gran_energy_t) :: e
+        call expect(c_sizeof(c) == 248, 'sizeof(gran_contact_t) = 248')
+        call expect(c_sizeof(e) == 14 * 8, 'sizeof(gran_energy_t) = 14 doubles')
+    end subroutine test_struct_layout
+
+    !> Resting on a floor with its own law (kn_w) under a held tangential force F < xmu m g
+    !> and the torque -r0 F y that keeps it from rolling: overlap m g / kn_w, the wall's
+    !> tangential spring carries F (shear F / kt along x), and the wall feels (F, 0, -m g).
+    !> 1e-9 on the overlap covers rounding, 1e-6 on the shear a tangential mode not quite
+    !> died out after 5000 steps (measured 2e-9).
+    subroutine test_floor_wall()
+        real(c_double), parameter :: knw = 3d4, kt = 1d3, g = 1
+        type(gran_system_t) :: sys
+        type(gran_contact_t), allocatable :: cs(:)
+        real(c_double) :: x(3, 1), fw(3), shear(3), d(3), v(3), f
+        call make_floor(sys, g, 0.5d0)
+        call gran_set_wall_pair_style(sys, 0, 'gran/hooke/history', knw, 300d0, 0.5d0, 1)
+        call gran_set_wall_tangential(sys, 0, kt, 100d0)
+        f = 0.1d0 * mass
+        call gran_set_external(sys, reshape([f, 0d0, 0d0], [3, 1]), &
+            reshape([0d0, -r0 * f, 0d0], [3, 1]))
+        call gran_track_contacts(sys, .true.)
+        call gran_step(sys, 5000)
+        call gran_get_positions(sys, x)
+        call expect(abs((r0 - x(3, 1)) / (mass * g / knw) - 1) < 1d-9, 'floor: overlap m g / kn_w')
+        call gran_get_wall_force(sys, 0, fw)
+        call expect(abs(fw(1) / f - 1) < 1d-6 .and. fw(2) == 0 .and. &
+            abs(fw(3) / (-mass * g) - 1) < 1d-12, 'floor: wall force (F, 0, -m g)')
+        call gran_get_wall_contact_history(sys, 0_c_int64_t, 0, shear)
+        call expect(abs(shear(1) / (f / kt) - 1) < 1d-6 .and. all(shear(2:3) == 0), &
+            'floor: static friction spring F / kt')
+        call gran_get_contacts(sys, cs)
+        call expect(size(cs) == 1, 'floor: one contact')
+        call expect(cs(1)%kind == GRAN_CONTACT_WALL .and. cs(1)%i == 0 .and. cs(1)%j == 0 .and. &
+            cs(1)%sliding == 0 .and. all(cs(1)%normal == [0d0, 0d0, 1d0]) .and. &
+            abs(cs(1)%overlap - (r0 - x(3, 1))) < 1d-15 .and. &
+            all(abs(cs(1)%force + fw) < 1d-15), 'floor: contact record')
+        call gran_get_wall_motion(sys, 0, d, v)
+        call expect(all(d == 0) .and. all(v == 0) .and. gran_wall_count(sys) == 1, &
+            'floor: still wall')
+        call gran_destroy(sys)
+    end subroutine test_floor_wall
+
+    !> Shear s set on a sphere at rest on the floor: the next step's spring force is
+    !> -kt s', s' = s (1 - 7 kt dt^2 / (4 m)): in the step's update s += v_t dt, the spring
+    !> has accelerated the contact point at (7/2) kt s / m for half a step (1e-6).
+    subroutine test_wall_contact_history()
+        real(c_double), parameter :: kt = 2d4 / 7, dt = 2d-4, s0 = 1d-5
+        type(gran_system_t) :: sys
+        type(gran_contact_t), allocatable :: cs(:)
+        real(c_double) :: s1, shear(3)
+        call make_floor(sys, 1d0, 0.5d0)
+        call gran_step(sys, 2000)
+        call gran_track_contacts(sys, .true.)
+        call gran_set_wall_contact_history(sys, 0_c_int64_t, 0, [s0, 0d0, 0d0])
+        call gran_step(sys, 1)
+        s1 = s0 * (1 - 7 * kt * dt**2 / (4 * mass))
+        call gran_get_contacts(sys, cs)
+        call gran_get_wall_contact_history(sys, 0_c_int64_t, 0, shear)
+        call expect(abs(cs(1)%tangential_elastic(1) / (-kt * s1) - 1) < 1d-6 .and. &
+            abs(shear(1) / s1 - 1) < 1d-6, 'wall contact history: spring force -kt s''')
+        call gran_destroy(sys)
+    end subroutine test_wall_contact_history
+
+    !> On a floor sliding at V along x, friction spins the sphere up until it rolls; its
+    !> angular momentum about the contact line is conserved, m v r0 + I w_y = 0, so rolling
+    !> (v - r0 w_y = V) gives v = 2V/7, w_y = -5V/(7 r0); settled to rounding (1e-9).
+    !> Then a wiggle of the floor: displacement A - A cos(2 pi t/T) from the call (1e-12).
+    subroutine test_moving_floor()
+        real(c_double), parameter :: vs = 0.5d0, a = 2d-3, period = 0.5d0, dt = 2d-4
+        real(c_double), parameter :: two_pi = 2 * acos(-1d0)
+        type(gran_system_t) :: sys
+        real(c_double) :: v(3, 1), w(3, 1), d(3), t
+        call make_floor(sys, 1d0, 0.5d0)
+        call gran_set_wall_shear(sys, 0, 0, vs)
+        call gran_step(sys, 5000)
+        call gran_get_velocities(sys, v)
+        call gran_get_omegas(sys, w)
+        call expect(abs(v(1, 1) - 2 * vs / 7) < 1d-9 .and. abs(w(2, 1) + 5 * vs / (7 * r0)) < 1d-9, &
+            'shear belt: v = 2V/7, w = -5V/(7R)')
+        call gran_set_wall_shear(sys, 0, 0, 0d0)
+        call gran_set_wall_wiggle(sys, 0, 2, a, period)
+        call gran_step(sys, 300)
+        t = 300 * dt
+        call gran_get_wall_motion(sys, 0, displacement=d)
+        call expect(all(d(1:2) == 0) .and. abs(d(3) - (a - a * cos(two_pi * t / period))) < 1d-12, &
+            'wiggle: displacement A - A cos(2 pi t / T)')
+        call gran_destroy(sys)
+    end subroutine test_moving_floor
+
+    !> A sphere pressed outward by a held force F against a z-cylinder of radius rc comes to
+    !> rest at overlap F/kn (1e-12: rounding), and the wall feels F.
+    subroutine test_cylinder_wall()
+        real(c_double), parameter :: kn = 1d4, f = 2, rc = 2
+        type(gran_system_t) :: sys
+        real(c_double) :: x(3, 1), fw(3)
+        integer :: w
+        call gran_create(sys)
+        call gran_set_box(sys, [0d0, 0d0, 0d0], [10d0, 10d0, 10d0], [.false., .false., .true.])
+        call gran_set_timestep(sys, 2d-4)
+        call gran_set_pair_style(sys, GRAN_HOOKE, kn, 200d0, 0d0, 1)
+        call gran_add_wall_cylinder(sys, 2, 5d0, 5d0, rc, w)
+        call gran_add_particles(sys, reshape([5 + rc - r0, 5d0, 5d0], [3, 1]), [r0], [1d0])
+        call gran_set_external(sys, reshape([f, 0d0, 0d0], [3, 1]))
+        call gran_step(sys, 3000)
+        call gran_get_positions(sys, x)
+        call gran_get_wall_force(sys, w, fw)
+        call expect(abs(x(1, 1) - (5 + rc - r0 + f / kn)) < 1d-12 .and. &
+            abs(fw(1) - f) < 1d-10 .and. all(fw(2:3) == 0), 'cylinder: overlap F/kn, wall force F')
+        call gran_destroy(sys)
+    end subroutine test_cylinder_wall
+
+    subroutine test_bad_walls()
+        type(gran_system_t) :: sys
+        real(c_double) :: f2(2), fw(3)
+        integer :: st, w
+        character(len=300) :: msg
+        call make_floor(sys, 1d0, 0.5d0)
+        msg = ''
+        w = -7
+        call gran_add_wall_plane(sys, 3, 0d0, 1, w, stat=st, errmsg=msg)
+        call expect_err(st, GRAN_ERR_INVALID, msg, 'axis', 'plane axis 3 rejected')
+        msg = ''
+        call gran_add_wall_cylinder(sys, 0, 1d0, 1d0, -1d0, stat=st, errmsg=msg)
+        call expect_err(st, GRAN_ERR_INVALID, msg, 'radius', 'cylinder radius -1 rejected')
+        msg = ''
+        call gran_set_wall_shear(sys, 0, 2, 1d0, stat=st, errmsg=msg)
+        call expect_err(st, GRAN_ERR_INVALID, msg, 'axis', 'shear along the normal rejected')
+        msg = ''
+        call gran_set_wall_tangential(sys, 0, 1d0, 1d0, stat=st, errmsg=msg)
+        call expect_err(st, GRAN_ERR_STATE, msg, 'gran_set_wall_pair_style', &
+            'wall tangential without own law')
+        msg = ''
+        call gran_set_wall_pair_style(sys, 5, GRAN_HOOKE, 1d0, 0d0, 0d0, 1, stat=st, errmsg=msg)
+        call expect_err(st, GRAN_ERR_RANGE, msg, 'wall', 'unknown wall id')
+        msg = ''
+        call gran_set_wall_pair_style(sys, 0, 'gran/bogus', 1d0, 0d0, 0d0, 1, stat=st, errmsg=msg)
+        call expect_err(st, GRAN_ERR_INVALID, msg, 'gran/bogus', 'unknown wall style name')
+        msg = ''
+        call gran_get_wall_force(sys, 0, f2, stat=st, errmsg=msg)
+        call expect_err(st, GRAN_ERR_INVALID, msg, 'f has 2', 'wall force f(2) rejected')
+        msg = ''
+        call gran_get_wall_force(sys, 9, fw, stat=st, errmsg=msg)
+        call expect_err(st, GRAN_ERR_RANGE, msg, 'wall', 'wall force of unknown wall')
+        call expect(gran_wall_count(sys) == 1 .and. w == -1, 'failed wall calls changed nothing')
+        call gran_destroy(sys)
+    end subroutine test_bad_walls
+
+    !> insert_random: 30 spheres in the region, above a floor at z = 1, inside a cylinder of
+    !> radius 1.9 (0.1 from the periodic faces, so images need no check), overlapping
+    !> nothing (1e-12: rounding). Removal keeps ids; types freeze a group; the free ones
+    !> fall as v = g t exactly (constant force in velocity Verlet; 1e-15: rounding).
+    subroutine test_insert_remove_types()
+        type(gran_system_t) :: sys
+        integer(c_int64_t) :: ids(30), left(28)
+        integer(c_int32_t) :: types(30), got(30)
+        real(c_double) :: x(3, 30), r(30), v(3, 28), x0(3, 28), x1(3, 28)
+        integer :: k, j, n, st, removed
+        logical :: ok
+        character(len=300) :: msg
+        call gran_create(sys)
+        call gran_set_box(sys, [0d0, 0d0, 0d0], [4d0, 4d0, 10d0], [.true., .true., .false.])
+        call gran_set_timestep(sys, 1d-4)
+        call gran_set_pair_style(sys, GRAN_HOOKE_HISTORY, 1d4, 100d0, 0.5d0, 1)
+        call gran_add_wall_plane(sys, 2, 1d0, 1)
+        call gran_add_wall_cylinder(sys, 2, 2d0, 2d0, 1.9d0)
+        call gran_insert_random(sys, [0d0, 0d0, 0d0], [4d0, 4d0, 6d0], 30, 0.2d0, 0.3d0, 1d0, &
+            3_c_int64_t, ids=ids, inserted=n)
+        call expect(n == 30 .and. all(ids == [(int(k, c_int64_t), k = 0, 29)]), 'inserted 30')
+        call gran_get_positions(sys, x)
+        call gran_get_radii(sys, r)
+        ok = all(r >= 0.2d0 .and. r <= 0.3d0) .and. all(x(3, :) - r >= 1 - 1d-12) .and. &
+            all(x(3, :) + r <= 6 + 1d-12) .and. &
+            all(sqrt((x(1, :) - 2)**2 + (x(2, :) - 2)**2) + r <= 1.9d0 + 1d-12)
+        do k = 2, 30
+            do j = 1, k - 1
+                ok = ok .and. norm2(x(:, k) - x(:, j)) >= r(k) + r(j) - 1d-12
+            end do
+        end do
+        call expect(ok, 'inserted spheres overlap nothing')
+        msg = ''
+        call gran_insert_random(sys, [0d0, 0d0, 0d0], [4d0, 4d0, 6d0], 5, 0.3d0, 0.2d0, 1d0, &
+            3_c_int64_t, stat=st, errmsg=msg)
+        call expect_err(st, GRAN_ERR_INVALID, msg, 'rmax', 'rmax < rmin rejected')
+
+        call gran_remove_particles(sys, [4_c_int64_t, 1_c_int64_t])
+        call gran_get_ids(sys, left)
+        call expect(all(left == pack(ids, ids /= 4 .and. ids /= 1)), 'removal keeps ids')
+        msg = ''
+        call gran_remove_particles(sys, [0_c_int64_t, 0_c_int64_t], stat=st, errmsg=msg)
+        call expect_err(st, GRAN_ERR_INVALID, msg, 'id 0', 'duplicate id rejected')
+        msg = ''
+        call gran_remove_particles(sys, [1_c_int64_t], stat=st, errmsg=msg)
+        call expect_err(st, GRAN_ERR_RANGE, msg, 'id 1', 'removed id rejected')
+        call gran_remove_in_region(sys, [0d0, 0d0, 0d0], [4d0, 4d0, 0.5d0], removed)
+        call expect(removed == 0 .and. gran_count(sys) == 28, 'remove_in_region: none below floor')
+
+        types(1:28) = int(mod([(k, k = 1, 28)], 2), c_int32_t)
+        call gran_set_types(sys, types(1:28))
+        got = -1
+        call gran_get_types(sys, got)
+        call expect(all(got(1:28) == types(1:28)) .and. all(got(29:30) == -1), 'set/get types')
+        call gran_set_frozen_type(sys, 1, .true.)
+        msg = ''
+        call gran_set_frozen_type(sys, 9, .true., stat=st, errmsg=msg)
+        call expect_err(st, GRAN_ERR_RANGE, msg, 'type 9', 'unknown type rejected')
+        call gran_set_gravity(sys, [0d0, 0d0, -2d0])
+        call gran_get_positions(sys, x0)
+        call gran_step(sys, 100)
+        call gran_get_velocities(sys, v)
+        call gran_get_positions(sys, x1)
+        ok = .true.
+        do k = 1, 28
+            if (types(k) == 1) then
+                ok = ok .and. all(x1(:, k) == x0(:, k)) .and. all(v(:, k) == 0)
+            end if
+        end do
+        call expect(ok, 'frozen type stays put')
+        ! falling 1e-4 in 100 steps, none has reached another sphere or the floor
+        call expect(gran_contact_count(sys) == 0 .and. &
+            all(pack(abs(v(3, :) + 2d0 * 100 * 1d-4), types(1:28) == 0) < 1d-15), &
+            'free fall v = g t')
+        call gran_remove_in_region(sys, [0d0, 0d0, 0d0], [4d0, 4d0, 3d0], removed)
+        call expect(removed == count(x1(3, :) < 3) .and. gran_count(sys) == 28 - removed, &
+            'remove_in_region count')
+        call gran_destroy(sys)
+    end subroutine test_insert_remove_types
+
+    !> A held force and torque on a free sphere, then the same by the callback: v = F t / m,
+    !> w = T t / I, exact for constant forces in velocity Verlet (1e-14: rounding). The
+    !> callback runs after the setup evaluation and once per step.
+    subroutine test_external_and_callback()
+        real(c_double), parameter :: dt = 1d-3, f = 0.4d0, inertia = 0.4d0 * mass * r0**2
+        type(gran_system_t) :: sys
+        integer(c_int), target :: state(2)
+        real(c_double) :: v(3, 1), w(3, 1), v_before(3, 1)
+        integer :: st
+        character(len=300) :: msg
+        call gran_create(sys)
+        call gran_set_box(sys, [0d0, 0d0, 0d0], [10d0, 10d0, 10d0], [.false., .false., .false.])
+        call gran_set_timestep(sys, dt)
+        call gran_set_pair_style(sys, GRAN_HOOKE, 1d4, 10d0, 0.5d0, 1)
+        call gran_add_particles(sys, reshape([5d0, 5d0, 5d0], [3, 1]), [r0], [1d0])
+        call gran_set_external(sys, torque=reshape([0d0, 0d0, f], [3, 1]))
+        call gran_step(sys, 100)
+        call gran_get_omegas(sys, w)
+        call gran_get_velocities(sys, v)
+        call expect(abs(w(3, 1) - f * 100 * dt / inertia) < 1d-14 .and. all(v == 0), &
+            'external torque: w = T t / I')
+        call gran_clear_external(sys)
+        call gran_step(sys, 10)
+        call gran_get_omegas(sys, v_before)
+        call expect(all(v_before == w), 'cleared: nothing acts')
+        msg = ''
+        call gran_add_forces(sys, reshape([f, 0d0, 0d0], [3, 1]), stat=st, errmsg=msg)
+        call expect_err(st, GRAN_ERR_STATE, msg, 'callback', 'add_forces outside the callback')
+
+        state = [0, 0] ! calls so far, the call that stops (0: never)
+        call gran_set_post_force_callback(sys, push_callback, c_loc(state))
+        call gran_get_velocities(sys, v_before)
+        call gran_step(sys, 10)
+        call expect(state(1) == 11, 'callback: setup + once per step')
+        call gran_step(sys, 5)
+        call expect(state(1) == 16, 'callback: no setup without a change')
+        call gran_get_velocities(sys, v)
+        call expect(abs(v(1, 1) - v_before(1, 1) - f * 15 * dt / mass) < 1d-14, &
+            'callback add_forces: v = F t / m')
+        state = [0, 3]
+        call gran_set_timestep(sys, dt) ! a change: the next step begins with a setup
+        msg = ''
+        call gran_step(sys, 10, stat=st, errmsg=msg)
+        call expect_err(st, GRAN_ERR_CALLBACK, msg, 'callback', 'callback stops step')
+        call expect(gran_current_step(sys) == 127, 'stopped after the step it was called in')
+        call gran_set_post_force_callback(sys)
+        call gran_step(sys, 2)
+        call expect(state(1) == 3 .and. gran_current_step(sys) == 129, 'callback removed')
+        call gran_destroy(sys)
+    end subroutine test_external_and_callback
+
+    !> A pressed pair at rest (see make_pressed_pair): contacts and external forces sum to
+    !> the particle forces; the stress is the contact virial P_xx = d0 F / V; a shear set
+    !> on the pair gives the next step's spring force -kt s', s' = s (1 - 7 kt dt^2/(2 m))
+    !> (both spheres respond; 1e-6).
+    subroutine test_contacts_and_stress()
+        real(c_double), parameter :: kn = 1d4, kt = 2 * kn / 7, dt = 1d-4, s0 = 1d-4
+        type(gran_system_t) :: sys
+        type(gran_contact_t), allocatable :: cs(:)
+        real(c_double) :: p(6), f(3, 2), t(3, 2), h01(3), h10(3), s1, fx
+        integer :: st
+        character(len=300) :: msg
+        call make_pressed_pair(sys, GRAN_HOOKE_HISTORY)
+        msg = ''
+        call gran_get_contacts(sys, cs, stat=st, errmsg=msg)
+        call expect_err(st, GRAN_ERR_STATE, msg, 'tracking', 'contacts need tracking')
+        call expect(size(cs) == 0, 'failed get_contacts: none')
+        msg = ''
+        call gran_get_stress(sys, p, stat=st, errmsg=msg)
+        call expect_err(st, GRAN_ERR_STATE, msg, 'tracking', 'stress needs tracking')
+        call gran_track_contacts(sys, .true.)
+        call gran_step(sys, 1)
+        fx = kn * (2 * r0 - d0)
+        call gran_get_stress(sys, p)
+        call expect(abs(p(1) / (d0 * fx / 64) - 1) < 1d-12 .and. all(abs(p(2:6)) < 1d-12), &
+            'stress of a pressed pair: P_xx = d F / V')
+        call gran_set_contact_history(sys, 0_c_int64_t, 1_c_int64_t, [0d0, s0, 0d0])
+        call gran_step(sys, 1)
+        call gran_get_contacts(sys, cs)
+        call gran_get_forces(sys, f)
+        call gran_get_torques(sys, t)
+        call expect(size(cs) == 1 .and. cs(1)%kind == GRAN_CONTACT_PARTICLE .and. &
+            cs(1)%i == 0 .and. cs(1)%j == 1, 'one pair contact')
+        call expect(all(abs(f(:, 1) - (cs(1)%force + [fx, 0d0, 0d0])) < 1d-12 * fx) .and. &
+            all(abs(f(:, 2) - (-cs(1)%force - [fx, 0d0, 0d0])) < 1d-12 * fx) .and. &
+            all(t(:, 1) == cs(1)%torque_i) .and. all(t(:, 2) == cs(1)%torque_j), &
+            'contact and external forces sum to the particle forces')
+        s1 = s0 * (1 - 7 * kt * dt**2 / (2 * mass))
+        call gran_get_contact_history(sys, 0_c_int64_t, 1_c_int64_t, h01)
+        call gran_get_contact_history(sys, 1_c_int64_t, 0_c_int64_t, h10)
+        call expect(abs(cs(1)%tangential_elastic(2) / (-kt * s1) - 1) < 1d-6 .and. &
+            all(h01 == cs(1)%shear) .and. all(h10 == -h01), 'pair history: -kt s'', antisymmetric')
+        msg = ''
+        call gran_set_contact_history(sys, 0_c_int64_t, 0_c_int64_t, [0d0, 0d0, 0d0], st, msg)
+        call expect_err(st, GRAN_ERR_INVALID, msg, 'i = j', 'history of i with itself')
+        call gran_destroy(sys)
+        call make_pressed_pair(sys, GRAN_HOOKE)
+        msg = ''
+        call gran_set_contact_history(sys, 0_c_int64_t, 1_c_int64_t, [0d0, s0, 0d0], st, msg)
+        call expect_err(st, GRAN_ERR_STATE, msg, 'history', 'gran/hooke keeps no history')
+        call gran_destroy(sys)
+    end subroutine test_contacts_and_stress
+
+    !> A sphere set sliding at v0 without spin on a rough floor ends rolling at 5/7 v0,
+    !> having lost 2/7 of its kinetic energy: the budget books all of it as dissipation
+    !> and balances (1e-9: measured 2e-13).
+    subroutine test_energy_budget()
+        real(c_double), parameter :: v0 = 1
+        type(gran_system_t) :: sys
+        type(gran_energy_t) :: e
+        real(c_double) :: v(3, 1), ke0, lost
+        integer :: st
+        character(len=300) :: msg
+        call make_floor(sys, 1d0, 0.3d0)
+        call gran_step(sys, 2000)
+        msg = ''
+        call gran_get_energy_budget(sys, e, stat=st, errmsg=msg)
+        call expect_err(st, GRAN_ERR_STATE, msg, 'tracking', 'budget needs tracking')
+        call gran_track_contacts(sys, .true.)
+        call gran_set_velocities(sys, reshape([v0, 0d0, 0d0], [3, 1]))
+        call gran_step(sys, 20000)
+        call gran_get_velocities(sys, v)
+        call gran_get_energy_budget(sys, e)
+        ke0 = 0.5d0 * mass * v0**2
+        lost = e%dissipated_normal + e%dissipated_tangential + e%dissipated_sliding + &
+            e%dissipated_numerical
+        call expect(abs(v(1, 1) - 5 * v0 / 7) < 1d-9, 'sliding sphere ends at 5/7 v0')
+        call expect(abs(lost / (2 * ke0 / 7) - 1) < 1d-9 .and. &
+            abs(e%balance_error) < 1d-10 * ke0, 'energy budget: 2/7 lost, balanced')
+        call gran_destroy(sys)
+    end subroutine test_energy_budget
+
 end program test_gran
+
+!> The post-force callback of test_external_and_callback: user points to integer(c_int)
+!> state(2), the number of calls so far and the call that asks to stop (0: none). Pushes
+!> the one particle along x with 0.4.
+function push_callback(sys, user) bind(c) result(r)
+    use, intrinsic :: iso_c_binding
+    use gran
+    implicit none
+    type(c_ptr), value :: sys, user
+    integer(c_int) :: r
+    integer(c_int), pointer :: state(:)
+    integer :: st
+    call c_f_pointer(user, state, [2])
+    state(1) = state(1) + 1
+    call gran_add_forces(gran_callback_system(sys), reshape([0.4d0, 0d0, 0d0], [3, 1]), stat=st)
+    r = merge(1_c_int, 0_c_int, st /= GRAN_OK .or. state(1) == state(2))
+end function push_callback

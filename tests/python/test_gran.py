@@ -4,6 +4,8 @@
 """
 
 import array
+import ctypes
+import gc
 import math
 import os
 import re
@@ -12,6 +14,7 @@ import subprocess
 import sys
 import tempfile
 import unittest
+import weakref
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.normpath(os.path.join(HERE, "..", ".."))
@@ -48,12 +51,12 @@ def _system(n=2):
 
 class TestLoading(unittest.TestCase):
     def test_version(self):
-        self.assertEqual(gran.library_version_number() // 10000, _lib.EXPECTED_MAJOR)
         # the library built from this tree reports the header's version
         with open(os.path.join(ROOT, "include", "gran.h")) as f:
             parts = dict(re.findall(r"#define GRAN_VERSION_(MAJOR|MINOR|PATCH) (\d+)", f.read()))
         self.assertEqual(gran.library_version(), "%s.%s.%s" % (
             parts["MAJOR"], parts["MINOR"], parts["PATCH"]))
+        self.assertEqual(gran.library_version_number() // 10000, _lib.EXPECTED_MAJOR)
         self.assertTrue(os.path.exists(gran.library_path))
 
     def test_version_mismatch_message(self):
@@ -98,6 +101,8 @@ class TestEnums(unittest.TestCase):
         self.assertEqual([int(m) for m in gran.Model], [0, 1, 2, 3])
         self.assertEqual(gran.Status.ERR_INVALID, 1)
         self.assertEqual(gran.Status.ERR_INTERNAL, 8)
+        self.assertEqual(gran.Status.ERR_CALLBACK, 9)
+        self.assertEqual([int(k) for k in gran.ContactKind], [0, 1])
 
     def test_model_names(self):
         self.assertIs(gran.model_from_name("gran/hooke/history"), gran.Model.HOOKE_HISTORY)
@@ -336,6 +341,605 @@ class TestBadInput(unittest.TestCase):
             self.assertIsInstance(cm.exception, ValueError)
             self.assertIn(name, str(cm.exception))
         del s
+
+
+# ---------------------------------------------------------------------------------------
+# the 0.2 API: walls, insertion and removal, types, external forces and the callback,
+# contacts, energy budget, stress
+
+R, RHO = 0.5, 1.0
+M = RHO * 4.0 / 3.0 * math.pi * R ** 3  # mass of a test sphere
+I = 0.4 * M * R ** 2                    # its moment of inertia
+INVALID, STATE, RANGE = gran.Status.ERR_INVALID, gran.Status.ERR_STATE, gran.Status.ERR_RANGE
+
+
+def _vec(a):
+    """A getter's result (array.array or NumPy array, any shape) as a flat list of floats."""
+    return [float(c) for c in (a.ravel() if hasattr(a, "ravel") else a)]
+
+
+def _rows(a):
+    v = _vec(a)
+    return [v[k:k + 3] for k in range(0, len(v), 3)]
+
+
+def _floor(kn=1e4, gamma_n=200.0, xmu=0.5, dt=2e-4, g=1.0):
+    """One sphere just touching a floor (wall 0, z = 0) under gravity g; x, y periodic.
+    With m = 0.52, sqrt(kn/m) = 138 and gamma_n/2 = 100, so contacts settle within
+    0.4 time units (2000 steps) to rounding, and dt is 1/165 of the contact time."""
+    s = gran.System()
+    s.set_box([0, 0, 0], [10, 10, 10], [True, True, False])
+    s.set_timestep(dt)
+    s.set_pair_style("gran/hooke/history", kn, gamma_n, xmu)
+    s.set_gravity([0, 0, -g])
+    s.add_wall_plane(2, 0.0, 1)
+    s.add_particles([[5, 5, R]], R, RHO)
+    return s
+
+
+def _box():
+    s = gran.System()
+    s.set_box([0, 0, 0], [4, 4, 10], [True, True, False])
+    s.set_timestep(1e-4)
+    s.set_pair_style("gran/hooke/history", 1e4, 100.0, 0.5)
+    return s
+
+
+def _free(n=1):
+    """n spheres far apart in an open box, without gravity or contacts."""
+    s = gran.System()
+    s.set_box([0, 0, 0], [10, 10, 10])
+    s.set_timestep(1e-3)
+    s.set_pair_style("gran/hooke", 1e4, 10.0, 0.5)
+    s.add_particles([[2 + 3 * k, 5, 5] for k in range(n)], R, RHO)
+    return s
+
+
+def _pressed_pair(model="gran/hooke/history", kn=1e4, d=0.99):
+    """Two spheres d apart along x, held at overlap 2R - d by opposite external forces
+    kn (2R - d), so that they stay at rest (to rounding)."""
+    s = gran.System()
+    s.set_box([0, 0, 0], [4, 4, 4])
+    s.set_timestep(1e-4)
+    s.set_pair_style(model, kn, 50.0, 0.5)
+    s.add_particles([[1.5, 2, 2], [1.5 + d, 2, 2]], R, RHO)
+    f = kn * (2 * R - d)
+    s.set_external([f, 0, 0, -f, 0, 0])
+    return s
+
+
+def _pile(g=10.0, dt=1e-4):
+    """40 spheres poured onto a floor (3 x 3, periodic) and settling, with tracking on from
+    the start; after 2 time units there are some 70 contacts."""
+    s = gran.System()
+    s.set_box([0, 0, 0], [3, 3, 20], [True, True, False])
+    s.set_timestep(dt)
+    s.set_pair_style("gran/hooke/history", 2e4, 100.0, 0.5)
+    s.set_gravity([0, 0, -g])
+    s.add_wall_plane(2, 0.0, 1)
+    s.insert_random([0, 0, 0], [3, 3, 6], 40, 0.3, 0.4, 1.0, seed=5)
+    s.track_contacts()
+    s.step(20000)
+    return s
+
+
+class _GranCase(unittest.TestCase):
+    def assertGranError(self, call, status, needle):
+        """call() raises GranError with this status and a library message naming needle."""
+        with self.assertRaises(gran.GranError) as cm:
+            call()
+        self.assertEqual(cm.exception.status, status, cm.exception)
+        self.assertIn(needle, cm.exception.library_message)
+
+
+class TestStructLayout(unittest.TestCase):
+    def test_sizes(self):
+        self.assertEqual(ctypes.sizeof(_lib.gran_contact), 248)
+        self.assertEqual(ctypes.sizeof(_lib.gran_energy), 14 * 8)
+        self.assertEqual(gran.Contact._fields[:5], ("i", "j", "kind", "sliding", "overlap"))
+        self.assertEqual(gran.EnergyBudget._fields[-1], "balance_error")
+
+    @unittest.skipUnless(shutil.which("cc"), "needs a C compiler")
+    def test_offsets_match_the_header(self):
+        # a C program built against include/gran.h prints every field's offset
+        want, lines = [], []
+        for struct in (_lib.gran_contact, _lib.gran_energy):
+            c = struct.__name__
+            want.append("%s sizeof %d" % (c, ctypes.sizeof(struct)))
+            lines.append('printf("%s sizeof %%zu\\n", sizeof(struct %s));' % (c, c))
+            for name, _ in struct._fields_:
+                want.append("%s %s %d" % (c, name, getattr(struct, name).offset))
+                lines.append('printf("%s %s %%zu\\n", offsetof(struct %s, %s));'
+                             % (c, name, c, name))
+        d = tempfile.mkdtemp()
+        try:
+            src, exe = os.path.join(d, "layout.c"), os.path.join(d, "layout")
+            with open(src, "w") as f:
+                f.write('#include <stddef.h>\n#include <stdio.h>\n#include "gran.h"\n'
+                        "int main(void) {\n%s\nreturn 0;\n}\n" % "\n".join(lines))
+            subprocess.run(["cc", "-std=c99", "-I", os.path.join(ROOT, "include"), src,
+                            "-o", exe], check=True)
+            out = subprocess.run([exe], check=True, capture_output=True, text=True).stdout
+        finally:
+            shutil.rmtree(d)
+        self.assertEqual(out.split("\n")[:-1], want)
+
+
+class TestWalls(_GranCase):
+    def test_floor_carries_weight(self):
+        # At rest on a floor with its own law (kn_w), the overlap is m g / kn_w and the
+        # sphere pushes the wall down with its weight; settled to rounding (see _floor),
+        # so 1e-9 covers the rounding of a 2e-5 overlap taken from positions near 0.5.
+        knw, g = 3e4, 1.0
+        with _floor(g=g) as s:
+            s.set_wall_pair_style(0, "gran/hooke/history", knw, 300.0, 0.5)
+            s.track_contacts()
+            s.step(2000)
+            overlap = R - _vec(s.positions)[2]
+            self.assertAlmostEqual(overlap / (M * g / knw), 1.0, delta=1e-9)
+            fw = _vec(s.wall_force(0))
+            self.assertEqual(fw[:2], [0.0, 0.0])
+            self.assertAlmostEqual(fw[2] / (-M * g), 1.0, delta=1e-12)
+            (c,) = s.contacts
+            self.assertEqual((c.kind, c.i, c.j, c.sliding), (gran.ContactKind.WALL, 0, 0, False))
+            self.assertEqual(c.normal, (0.0, 0.0, 1.0))
+            self.assertAlmostEqual(c.overlap, overlap, delta=1e-15)
+            self.assertAlmostEqual(c.force[2], -fw[2], delta=1e-15)
+
+    def test_cylinder_holds_external_force(self):
+        # A sphere pushed outward by a held force F against a z-cylinder of radius Rc comes
+        # to rest at overlap F/kn (1e-12: rounding of positions near 6.5), and the wall
+        # feels F.
+        kn, F, Rc = 1e4, 2.0, 2.0
+        with gran.System() as s:
+            s.set_box([0, 0, 0], [10, 10, 10], [False, False, True])
+            s.set_timestep(2e-4)
+            s.set_pair_style("gran/hooke", kn, 200.0, 0.0)
+            w = s.add_wall_cylinder(2, 5.0, 5.0, Rc)
+            s.add_particles([[5 + Rc - R, 5, 5]], R, RHO)  # touching the wall
+            s.set_external([F, 0, 0])
+            s.step(3000)
+            x = _vec(s.positions)
+            self.assertAlmostEqual(x[0], 5 + Rc - R + F / kn, delta=1e-12)
+            self.assertEqual(x[1:], [5.0, 5.0])
+            fw = _vec(s.wall_force(w))
+            self.assertAlmostEqual(fw[0], F, delta=1e-10)
+            self.assertEqual(fw[1:], [0.0, 0.0])
+            self.assertEqual(s.wall_count, 1)
+
+    def test_static_friction_spring(self):
+        # A held tangential force F < xmu m g, with the torque -R F y that keeps the sphere
+        # from rolling, is carried by the wall's tangential spring alone: s = F / kt along
+        # x. 1e-6: the tangential mode has not quite died out after 5000 steps (measured
+        # 2e-9).
+        kt, F = 1000.0, 0.1 * M
+        with _floor() as s:
+            s.set_wall_pair_style(0, "gran/hooke/history", 1e4, 200.0, 0.5)
+            s.set_wall_tangential(0, kt, 100.0)
+            s.set_external([F, 0, 0], [0, -R * F, 0])
+            s.step(5000)
+            shear = _vec(s.wall_contact_history(0, 0))
+            self.assertAlmostEqual(shear[0] / (F / kt), 1.0, delta=1e-6)
+            self.assertEqual(shear[1:], [0.0, 0.0])
+
+    def test_set_wall_contact_history(self):
+        # A sphere at rest on the floor given shear s: the next step's spring force is
+        # -kt s', with s' = s + v_t dt the step's update, where the spring has accelerated
+        # the contact point at (1 + m R^2 / I) kt s / m = (7/2) kt s / m for half a step:
+        # s' = s (1 - 7 kt dt^2 / (4 m)), a change of 4e-4 predicted to 1e-6.
+        kn, dt, s0 = 1e4, 2e-4, 1e-5
+        kt = 2.0 / 7.0 * kn  # the default
+        with _floor(kn=kn, dt=dt) as s:
+            s.step(2000)
+            s.track_contacts()
+            s.set_wall_contact_history(0, 0, [s0, 0, 0])
+            s.step(1)
+            updated = s0 * (1 - 7 * kt * dt ** 2 / (4 * M))
+            (c,) = s.contacts
+            self.assertAlmostEqual(c.tangential_elastic[0] / (-kt * updated), 1.0, delta=1e-6)
+            self.assertAlmostEqual(_vec(s.wall_contact_history(0, 0))[0] / updated, 1.0,
+                                   delta=1e-6)
+
+    def test_shear_belt(self):
+        # A sphere on a floor sliding at V along x is spun up by friction until it rolls.
+        # Its angular momentum about the contact line is conserved (friction acts on that
+        # line; gravity and the normal force cancel), so m v R + I w_y = 0, and rolling,
+        # v - R w_y = V, gives v = 2V/7 and w_y = -5V/(7R). Settled to rounding (1e-9).
+        V = 0.5
+        with _floor() as s:
+            s.set_wall_shear(0, 0, V)
+            s.step(5000)
+            v, w = _vec(s.velocities), _vec(s.omegas)
+            self.assertAlmostEqual(v[0], 2 * V / 7, delta=1e-9)
+            self.assertAlmostEqual(w[1], -5 * V / (7 * R), delta=1e-9)
+            self.assertEqual(_vec(s.wall_motion(0).displacement), [0.0, 0.0, 0.0])
+
+    def test_wiggle_motion(self):
+        # Displacement A - A cos(2 pi t/T) and velocity (2 pi A/T) sin(2 pi t/T), t counted
+        # from the call (1e-12: rounding); the sphere rides on the floor (within its 5e-5
+        # overlap). The floor's peak acceleration, A (2 pi/T)^2 = 0.3, is below g.
+        A, T, dt, n = 0.002, 0.5, 2e-4, 300
+        with _floor(dt=dt) as s:
+            s.step(10)
+            s.set_wall_wiggle(0, 2, A, T)
+            s.step(n)
+            t = n * dt
+            d, v = s.wall_motion(0)
+            d, v = _vec(d), _vec(v)
+            self.assertEqual(d[:2] + v[:2], [0.0] * 4)
+            self.assertAlmostEqual(d[2], A - A * math.cos(2 * math.pi * t / T), delta=1e-12)
+            self.assertAlmostEqual(v[2], 2 * math.pi * A / T * math.sin(2 * math.pi * t / T),
+                                   delta=1e-12)
+            self.assertAlmostEqual(_vec(s.positions)[2], R + d[2], delta=1e-4)
+
+    def test_bad_wall_arguments(self):
+        with _floor() as s:
+            before = _vec(s.positions)
+            for call, status, needle in (
+                    (lambda: s.add_wall_plane(3, 0.0, 1), INVALID, "axis"),
+                    (lambda: s.add_wall_plane(2, 0.0, 0), INVALID, "side"),
+                    (lambda: s.add_wall_plane(2, float("inf"), 1), INVALID, "position"),
+                    (lambda: s.add_wall_cylinder(-1, 1.0, 1.0, 1.0), INVALID, "axis"),
+                    (lambda: s.add_wall_cylinder(0, 1.0, 1.0, -1.0), INVALID, "radius"),
+                    (lambda: s.set_wall_shear(0, 2, 1.0), INVALID, "axis"),
+                    (lambda: s.set_wall_wiggle(0, 1, 0.1, 0.0), INVALID, "period"),
+                    (lambda: s.set_wall_tangential(0, 1.0, 1.0), STATE,
+                     "gran_set_wall_pair_style"),
+                    (lambda: s.set_wall_pair_style(5, "hooke", 1.0, 0.0, 0.0), RANGE, "wall"),
+                    (lambda: s.set_wall_pair_style(0, "hooke", -1.0, 0.0, 0.0), INVALID, "kn"),
+                    (lambda: s.wall_force(7), RANGE, "wall"),
+                    (lambda: s.wall_motion(-1), RANGE, "wall"),
+                    (lambda: s.wall_contact_history(0, 3), RANGE, "wall")):
+                self.assertGranError(call, status, needle)
+            with self.assertRaises(TypeError):
+                s.add_wall_plane(2.0, 0.0, 1)
+            self.assertEqual(s.wall_count, 1)
+            self.assertEqual(_vec(s.positions), before)
+            s.step(10)  # the failed set_wall_shear left the floor still: the sphere too
+            self.assertEqual(_vec(s.velocities)[0], 0.0)
+
+
+class TestInsertRemoveTypes(_GranCase):
+    @staticmethod
+    def _cylinder_with_floor(s):
+        s.add_particles([[2, 2, 5]], 0.5, 1.0)  # an existing sphere to keep clear of
+        s.add_wall_plane(2, 1.0, 1)
+        s.add_wall_cylinder(2, 2.0, 2.0, 1.9)
+        return s.insert_random([0, 0, 0], [4, 4, 6], 40, 0.2, 0.3, 1.0, seed=3)
+
+    def test_insert_random(self):
+        # Each new sphere lies in the region, above the floor at z = 1, inside the cylinder
+        # of radius 1.9 and clear of every other sphere (1e-12: rounding). The cylinder
+        # keeps them 0.1 from the periodic x and y faces, so images need no check.
+        with _box() as s:
+            ids = self._cylinder_with_floor(s)
+            self.assertEqual(_vec(ids), list(range(1, 41)))
+            x, r = _rows(s.positions), _vec(s.radii)
+            for k in range(1, 41):
+                self.assertTrue(0.2 <= r[k] <= 0.3)
+                self.assertGreaterEqual(x[k][2] - r[k], 1.0 - 1e-12)
+                self.assertLessEqual(x[k][2] + r[k], 6.0 + 1e-12)
+                self.assertLessEqual(math.hypot(x[k][0] - 2, x[k][1] - 2) + r[k], 1.9 + 1e-12)
+                for j in range(k):
+                    self.assertGreaterEqual(math.dist(x[j], x[k]), r[j] + r[k] - 1e-12)
+            with _box() as t:  # the same seed and state give the same spheres
+                self._cylinder_with_floor(t)
+                self.assertEqual(_vec(t.positions), _vec(s.positions))
+            self.assertGranError(lambda: s.insert_random([0, 0, 0], [4, 4, 6], 5, 0.3, 0.2, 1.0),
+                                 INVALID, "rmax")
+            self.assertGranError(lambda: s.insert_random([0, 0, 0], [0.1, 4, 6], 5, 0.2, 0.3, 1.0),
+                                 INVALID, "region")
+            with self.assertRaises(ValueError):
+                s.insert_random([0, 0, 0], [4, 4, 6], 5, 0.2, 0.3, 1.0, seed=-1)
+            self.assertEqual(s.count, 41)
+
+    def test_remove_particles_keeps_ids(self):
+        with _box() as s:
+            s.add_particles([[0.5 + 0.7 * k, 2, 2] for k in range(5)], 0.3, 1.0)
+            x = _rows(s.positions)
+            s.remove_particles([3, 1])
+            self.assertEqual(_vec(s.ids), [0, 2, 4])
+            self.assertEqual(_rows(s.positions), [x[0], x[2], x[4]])
+            self.assertEqual(_vec(s.add_particles([[3.5, 3.5, 3.5]], 0.3, 1.0)), [5])
+            self.assertGranError(lambda: s.remove_particles([0, 0]), INVALID, "id 0")
+            self.assertGranError(lambda: s.remove_particles([2, 1]), RANGE, "id 1")
+            with self.assertRaises(TypeError):
+                s.remove_particles([2.0])
+            self.assertEqual(_vec(s.ids), [0, 2, 4, 5])
+            s.remove_particles(np.array([5, 0]) if np is not None and gran.config.use_numpy
+                               else array.array("q", [5, 0]))
+            self.assertEqual(_vec(s.ids), [2, 4])
+
+    def test_remove_in_region(self):
+        with _box() as s:
+            s.insert_random([0, 0, 0], [4, 4, 6], 60, 0.2, 0.3, 1.0, seed=11)
+            lo, hi = [0, 0, 0], [4, 4, 3]
+            ids, x = _vec(s.ids), _rows(s.positions)
+            inside = [i for i, p in zip(ids, x) if all(lo[a] <= p[a] < hi[a] for a in range(3))]
+            self.assertGreater(len(inside), 0)
+            self.assertEqual(s.remove_in_region(lo, hi), len(inside))
+            self.assertEqual(_vec(s.ids), [i for i in ids if i not in inside])
+            self.assertGranError(lambda: s.remove_in_region([0, 0, 0], [4, 4, 0]), INVALID, "hi")
+            self.assertEqual(s.count, 60 - len(inside))
+
+    def test_types_and_frozen_type(self):
+        # Type 1 frozen, the others fall freely: v = g t exactly for a constant force in
+        # velocity Verlet (1e-15: rounding); frozen ones stay where they are.
+        g, n, dt = 2.0, 100, 1e-4
+        with _box() as s:
+            s.set_gravity([0, 0, -g])
+            s.add_particles([[0.5 + k, 2, 5] for k in range(4)], 0.3, 1.0)
+            self.assertEqual(_vec(s.types), [0] * 4)
+            s.set_types([0, 1, 0, 1])
+            self.assertEqual(_vec(s.types), [0, 1, 0, 1])
+            s.set_frozen_type(1)
+            self.assertEqual([s.is_frozen(k) for k in range(4)], [False, True, False, True])
+            x0 = _rows(s.positions)
+            s.step(n)
+            vz = _vec(s.velocities)[2::3]
+            for k, expect in enumerate([-g * n * dt, 0.0, -g * n * dt, 0.0]):
+                self.assertAlmostEqual(vz[k], expect, delta=1e-15)
+            self.assertEqual(_rows(s.positions)[1::2], x0[1::2])
+            self.assertGranError(lambda: s.set_frozen_type(9), RANGE, "type 9")
+            self.assertGranError(lambda: s.set_frozen_type(1, 3), INVALID, "frozen")
+            with self.assertRaises(ValueError) as cm:
+                s.set_types([0, 1])
+            self.assertIn("types", str(cm.exception))
+            with self.assertRaises(ValueError):
+                s.set_types([0, 1, 0, 1 << 31])
+            self.assertEqual(_vec(s.types), [0, 1, 0, 1])
+            s.set_frozen_type(1, False)
+            self.assertFalse(any(s.is_frozen(k) for k in range(4)))
+
+
+class TestExternalAndCallback(_GranCase):
+    def test_external_force_and_torque(self):
+        # A held force and torque on a free sphere: v = F t / m and w = T t / I, exact for
+        # constant forces in velocity Verlet (1e-14: rounding of 200 kicks); the other
+        # sphere gets none. Cleared, nothing acts: velocities stay bitwise the same.
+        F, T, n, dt = [0.3, -0.2, 0.1], [0.0, 0.05, 0.0], 200, 1e-3
+        with _free(2) as s:
+            s.set_external(F + [0.0] * 3, T + [0.0] * 3)
+            s.step(n)
+            v, w = _vec(s.velocities), _vec(s.omegas)
+            for k in range(3):
+                self.assertAlmostEqual(v[k], F[k] * n * dt / M, delta=1e-14)
+                self.assertAlmostEqual(w[k], T[k] * n * dt / I, delta=1e-14)
+            self.assertEqual(v[3:] + w[3:], [0.0] * 6)
+            s.clear_external()
+            s.step(50)
+            self.assertEqual(_vec(s.velocities), v)
+            with self.assertRaises(ValueError) as cm:
+                s.set_external([1.0, 2.0, 3.0])
+            self.assertIn("f", str(cm.exception))
+            self.assertGranError(lambda: s.set_external(None, [float("nan")] + [0.0] * 5),
+                                 INVALID, "torque")
+            s.step(1)  # the failures held nothing
+            self.assertEqual(_vec(s.velocities), v)
+
+    def test_callback_once_per_step_and_add_forces(self):
+        # Called after the setup evaluation and once per step; a force it adds acts as a
+        # held one, v = F t / m (1e-14, as above).
+        calls, F, dt = [], 0.4, 1e-3
+
+        def push(system):
+            calls.append(system.count)
+            system.add_forces([F, 0, 0], torque=[0, 0, F])
+
+        with _free() as s:
+            s.set_post_force_callback(push)
+            s.step(10)
+            self.assertEqual(len(calls), 11)
+            s.step(5)  # no change of state: no setup evaluation
+            self.assertEqual(len(calls), 16)
+            self.assertAlmostEqual(_vec(s.velocities)[0], F * 15 * dt / M, delta=1e-14)
+            self.assertAlmostEqual(_vec(s.omegas)[2], F * 15 * dt / I, delta=1e-14)
+            self.assertAlmostEqual(_vec(s.forces)[0], F, delta=1e-15)
+            s.set_post_force_callback(None)
+            s.step(3)
+            self.assertEqual(len(calls), 16)
+
+    def test_callback_stops_step(self):
+        calls = []
+
+        def third_stops(system):
+            calls.append(1)
+            return len(calls) == 3
+
+        with _free() as s:
+            s.set_post_force_callback(third_stops)
+            self.assertGranError(lambda: s.step(10), gran.Status.ERR_CALLBACK, "callback")
+            self.assertEqual(s.current_step, 2)  # setup, step 1, step 2 (completed)
+
+    def test_callback_exception_is_reraised(self):
+        class Boom(Exception):
+            pass
+        err, calls = Boom("from the callback"), []
+
+        def fourth_raises(system):
+            calls.append(1)
+            if len(calls) == 4:
+                raise err
+
+        with _free() as s:
+            s.set_post_force_callback(fourth_raises)
+            with self.assertRaises(Boom) as cm:
+                s.step(10)
+            self.assertIs(cm.exception, err)
+            self.assertEqual(s.current_step, 3)
+            s.set_post_force_callback(None)
+            s.step(2)
+            self.assertEqual(s.current_step, 5)
+
+    def test_callback_may_not_change_the_system(self):
+        with _free() as s:
+            s.set_post_force_callback(lambda system: system.set_timestep(1e-4))
+            self.assertGranError(lambda: s.step(5), STATE, "callback")
+            self.assertEqual(s.current_step, 0)  # refused in the setup evaluation
+            s.set_post_force_callback(lambda system: system.close())
+            with self.assertRaises(gran.GranError) as cm:
+                s.step(5)
+            self.assertIn("close", str(cm.exception))
+            self.assertFalse(s.closed)
+            s.set_post_force_callback(lambda system: system.add_forces([1.0, 2.0]))
+            with self.assertRaises(ValueError):
+                s.step(1)
+            self.assertGranError(lambda: s.add_forces([1.0, 0, 0]), STATE, "callback")
+            with self.assertRaises(TypeError):
+                s.set_post_force_callback(42)
+
+    def test_callback_lifetime(self):
+        # Only the System refers to the callable and its C thunk: both must survive a
+        # collection. And the thunk must not keep the System alive.
+        counter = [0]
+
+        def install(system):
+            def count(_):
+                counter[0] += 1
+            system.set_post_force_callback(count)
+
+        with _free() as s:
+            install(s)
+            gc.collect()
+            s.step(3)
+            self.assertEqual(counter[0], 4)
+        s = _free()
+        install(s)
+        ref = weakref.ref(s)
+        del s
+        self.assertIsNone(ref())
+
+
+class TestContactsEnergyStress(_GranCase):
+    def test_contacts_sum_to_forces(self):
+        # Each record's force is its four parts' sum, and the records summed per particle
+        # (j a particle gets -force) plus gravity give the particle forces and torques, to
+        # the rounding of the order of summation (1e-12 of the largest force).
+        g = 10.0
+        with _pile(g) as s:
+            cs = s.contacts
+            pairs = [c for c in cs if c.kind == gran.ContactKind.PARTICLE]
+            self.assertGreater(len(pairs), 20)
+            self.assertEqual(len(pairs), s.contact_count)
+            self.assertEqual(cs[:len(pairs)], pairs)  # pairs first
+            self.assertEqual([(c.kind, c.i, c.j) for c in cs],
+                             sorted((c.kind, c.i, c.j) for c in cs))
+            ids, m = _vec(s.ids), _vec(s.masses)
+            at = {int(i): k for k, i in enumerate(ids)}
+            f, t = [[0.0, 0.0, -g * mk] for mk in m], [[0.0] * 3 for _ in m]
+            scale = max(abs(c) for c in _vec(s.forces))
+            for c in cs:
+                self.assertGreater(c.overlap, 0.0)
+                self.assertAlmostEqual(math.hypot(*c.normal), 1.0, delta=1e-12)
+                for a in range(3):
+                    parts = (c.normal_elastic[a] + c.normal_damping[a]
+                             + c.tangential_elastic[a] + c.tangential_damping[a])
+                    self.assertAlmostEqual(c.force[a], parts, delta=1e-12 * scale)
+                    f[at[c.i]][a] += c.force[a]
+                    t[at[c.i]][a] += c.torque_i[a]
+                    if c.kind == gran.ContactKind.PARTICLE:
+                        self.assertLess(c.i, c.j)
+                        f[at[c.j]][a] -= c.force[a]
+                        t[at[c.j]][a] += c.torque_j[a]
+                    else:
+                        self.assertEqual(c.torque_j[a], 0.0)
+            for got, want in ((_rows(s.forces), f), (_rows(s.torques), t)):
+                for k in range(len(m)):
+                    for a in range(3):
+                        self.assertAlmostEqual(got[k][a], want[k][a], delta=1e-12 * scale)
+
+    def test_energy_budget_balance(self):
+        # The budget closes to rounding but for gravity's closed form, which differs from
+        # the kicks by (dt^2/8) sum g.(F_end - F_start); F_start is the weight (the
+        # inserted spheres start apart). That prediction must hold to 1e-10 of the terms
+        # (measured 1.5e-13), and the whole error is below 1e-8 of them.
+        g, dt = 10.0, 1e-4
+        with _pile(g, dt) as s:
+            e = s.energy_budget
+            ke = s.energy
+            self.assertAlmostEqual(e.kinetic_translational, ke.translational, delta=1e-12)
+            self.assertAlmostEqual(e.kinetic_rotational, ke.rotational, delta=1e-12)
+            weight = -g * sum(_vec(s.masses))
+            predicted = dt ** 2 / 8 * -g * (sum(_vec(s.forces)[2::3]) - weight)
+            scale = max(abs(v) for v in e)
+            self.assertLess(abs(e.balance_error - predicted), 1e-10 * scale)
+            self.assertLess(abs(e.balance_error), 1e-8 * scale)
+            self.assertGreater(e.dissipated_normal, 0.0)
+            self.assertLess(e.gravitational, 0.0)
+            self.assertEqual((e.work_walls, e.work_external, e.injected, e.initial),
+                             (0.0, 0.0, 0.0, 0.0))
+
+    def test_sliding_sphere_loses_two_sevenths(self):
+        # A sphere set sliding at v0 without spin on a rough floor ends rolling at 5/7 v0
+        # (angular momentum about the contact line is conserved), having lost 2/7 of its
+        # kinetic energy; the budget books all of it as dissipation (1e-9: measured 2e-13).
+        v0 = 1.0
+        with _floor(xmu=0.3) as s:
+            s.step(2000)
+            s.track_contacts()
+            s.set_velocities([v0, 0, 0])
+            s.step(20000)
+            v, w = _vec(s.velocities), _vec(s.omegas)
+            self.assertAlmostEqual(v[0], 5 * v0 / 7, delta=1e-9)
+            self.assertAlmostEqual(v[0] - R * w[1], 0.0, delta=1e-9)  # rolling
+            e = s.energy_budget
+            lost = (e.dissipated_normal + e.dissipated_tangential + e.dissipated_sliding
+                    + e.dissipated_numerical)
+            ke0 = 0.5 * M * v0 ** 2
+            self.assertAlmostEqual(lost / (2 / 7 * ke0), 1.0, delta=1e-9)
+            self.assertLess(abs(e.balance_error), 1e-10 * ke0)
+
+    def test_stress_of_a_pressed_pair(self):
+        # Two spheres at rest d apart, pressed with F = kn (2R - d): only the contact
+        # virial is left, P_xx = d F / V (compression positive), the rest zero; 1e-12:
+        # rounding (the kinetic part is ~1e-32).
+        kn, d = 1e4, 0.99
+        with _pressed_pair(kn=kn, d=d) as s:
+            s.track_contacts()
+            s.step(1)
+            p = _vec(s.stress)
+            self.assertEqual(len(p), 6)
+            self.assertAlmostEqual(p[0] / (d * kn * (2 * R - d) / 64.0), 1.0, delta=1e-12)
+            for k in range(1, 6):
+                self.assertAlmostEqual(p[k], 0.0, delta=1e-12)
+
+    def test_pair_contact_history(self):
+        # Shear s set on a pressed pair at rest: the next step's spring force on i is
+        # -kt s', s' = s (1 - 7 kt dt^2 / (2 m)), the update of one step in which both
+        # spheres (each as in test_set_wall_contact_history) respond; 1e-6 as there.
+        kn, dt, s0 = 1e4, 1e-4, 1e-4
+        kt = 2.0 / 7.0 * kn
+        with _pressed_pair(kn=kn) as s:
+            self.assertEqual(_vec(s.contact_history(0, 1)), [0.0] * 3)
+            s.set_contact_history(0, 1, [0.0, s0, 0.0])
+            self.assertEqual(_vec(s.contact_history(0, 1)), [0.0, s0, 0.0])
+            s.track_contacts()
+            s.step(1)
+            updated = s0 * (1 - 7 * kt * dt ** 2 / (2 * M))
+            (c,) = s.contacts
+            self.assertAlmostEqual(c.tangential_elastic[1] / (-kt * updated), 1.0, delta=1e-6)
+            h01, h10 = _vec(s.contact_history(0, 1)), _vec(s.contact_history(1, 0))
+            self.assertEqual(list(c.shear), h01)
+            self.assertEqual(h10, [-x for x in h01])
+            self.assertAlmostEqual(h01[1] / updated, 1.0, delta=1e-6)
+
+    def test_bad_contact_calls(self):
+        with _pressed_pair() as s:
+            for call in (lambda: s.contacts, lambda: s.energy_budget, lambda: s.stress):
+                self.assertGranError(call, STATE, "tracking")
+            s.track_contacts()
+            self.assertGranError(lambda: s.contacts, STATE, "gran_step")
+            self.assertGranError(lambda: s.track_contacts(2), INVALID, "on")
+            self.assertGranError(lambda: s.set_contact_history(0, 0, [0, 0, 0]), INVALID, "i = j")
+            self.assertGranError(lambda: s.set_contact_history(0, 9, [0, 0, 0]), RANGE, "9")
+            self.assertGranError(lambda: s.set_contact_history(0, 1, [float("nan"), 0, 0]),
+                                 INVALID, "shear")
+            with self.assertRaises(ValueError):
+                s.set_contact_history(0, 1, [0.0, 0.0])
+            self.assertEqual(_vec(s.contact_history(0, 1)), [0.0] * 3)
+        with _pressed_pair("gran/hooke") as s:
+            self.assertGranError(lambda: s.set_contact_history(0, 1, [0, 1e-4, 0]), STATE,
+                                 "history")
 
 
 if __name__ == "__main__":

@@ -14,6 +14,10 @@ Quick start::
 Vectors are 3 values per particle in ascending id order. With NumPy installed, getters
 return arrays of shape (n, 3) or (n,); without it, flat ``array.array`` objects.
 Any non-OK status from the C library raises :class:`GranError`.
+
+Walls, random insertion, external forces and a post-force callback (for coupling),
+contact records, the energy budget and the stress tensor are methods of :class:`System`;
+axes are numbered 0 (x), 1 (y), 2 (z) and wall ids count up from 0, as in C.
 """
 
 from __future__ import annotations
@@ -24,19 +28,21 @@ import enum
 import math
 import numbers
 import os
+import weakref
 from collections import namedtuple
-from ctypes import byref, c_double, c_int, c_int32, c_int64, c_void_p
-from typing import Any, Optional, Sequence, Tuple, Union
+from ctypes import byref, c_double, c_int, c_int32, c_int64, c_size_t, c_void_p
+from typing import Any, Callable, List, Optional, Sequence, Tuple, Union
 
 from . import _lib
 
 __all__ = [
-    "GranError", "ClosedSystemError", "Status", "Model", "Energy", "System",
+    "GranError", "ClosedSystemError", "Status", "Model", "Energy", "ContactKind", "Contact",
+    "EnergyBudget", "WallMotion", "System",
     "model_from_name", "model_name", "status_string", "library_version",
     "library_version_number", "library_path", "HAVE_NUMPY", "__version__",
 ]
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 _L = _lib.lib
 #: Path (or loader name) of the libgran actually loaded.
@@ -76,6 +82,7 @@ class Status(enum.IntEnum):
     ERR_FORMAT = 6
     ERR_UNSTABLE = 7
     ERR_INTERNAL = 8
+    ERR_CALLBACK = 9
 
 
 class Model(enum.IntEnum):
@@ -86,8 +93,31 @@ class Model(enum.IntEnum):
     HERTZIAN = 3
 
 
+class ContactKind(enum.IntEnum):
+    """gran_contact_kind: what the second body of a contact is."""
+    PARTICLE = 0
+    WALL = 1
+
+
 #: Kinetic energy, as returned by :attr:`System.energy` (a tuple).
 Energy = namedtuple("Energy", ["translational", "rotational"])
+
+#: One contact of the last force evaluation (struct gran_contact), from
+#: :attr:`System.contacts`. ``i`` and ``j`` are ids (for a pair i < j; for a wall contact j
+#: is the wall id), ``kind`` a :class:`ContactKind`, ``sliding`` a bool, ``overlap`` a
+#: float; the others are 3-tuples: ``normal`` (unit, from j to i), ``force`` (on i; a
+#: particle j gets -force) = ``normal_elastic + normal_damping + tangential_elastic +
+#: tangential_damping``, ``torque_i``, ``torque_j`` and ``shear``.
+Contact = namedtuple("Contact", [name for name, _ in _lib.gran_contact._fields_])
+
+#: The energy budget (struct gran_energy), from :attr:`System.energy_budget`; the balance
+#: is kinetic + elastic + gravitational + dissipated - work = initial + injected, and
+#: ``balance_error`` is its left side minus its right side.
+EnergyBudget = namedtuple("EnergyBudget", [name for name, _ in _lib.gran_energy._fields_])
+
+#: A wall's displacement from where it was added and its velocity, from
+#: :meth:`System.wall_motion`.
+WallMotion = namedtuple("WallMotion", ["displacement", "velocity"])
 
 
 def _decode(b: Optional[bytes]) -> str:
@@ -199,6 +229,14 @@ def _flag(value: Any, arg: str) -> int:
     if isinstance(value, bool):
         return int(value)
     return _integer(value, arg, 32)
+
+
+def _seed(value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError("seed must be an int, got %s" % type(value).__name__)
+    if not 0 <= int(value) < 1 << 64:
+        raise ValueError("seed = %d must be in [0, 2**64)" % int(value))
+    return int(value)
 
 
 def _is_numpy(value: Any) -> bool:
@@ -314,6 +352,60 @@ def _out_buffer(code: str, n: int, width: int) -> Tuple[Any, Any]:
 
 assert _array.array("i").itemsize == 4 and _array.array("q").itemsize == 8
 
+_INT_BITS = {"q": 64, "i": 32}
+
+
+def _int_buffer(value: Any, arg: str, code: str, n: Optional[int]) -> _Buf:
+    """Convert *value* (a flat sequence or 1-d NumPy array of integers) to contiguous
+    int64 ("q") or int32 ("i"), n values (n=None: any number)."""
+    ctype, npname = _OUT_TYPES[code]
+    bits = _INT_BITS[code]
+    if _is_numpy(value):
+        if value.dtype.kind not in "iu":
+            raise TypeError("%s must hold integers, got dtype %s" % (arg, value.dtype))
+        if value.ndim != 1:
+            raise ValueError("%s must have shape (n,), got %s" % (arg, value.shape))
+        if value.size and not (-(1 << (bits - 1)) <= int(value.min())
+                               and int(value.max()) < 1 << (bits - 1)):
+            raise ValueError("%s holds values that do not fit in a %d-bit integer" % (arg, bits))
+        obj: Any = _np.ascontiguousarray(value, dtype=npname)
+        total = obj.size
+    else:
+        if isinstance(value, (str, bytes, bytearray)) or not hasattr(value, "__iter__"):
+            raise TypeError("%s must be a sequence of ints, got %s" % (arg, type(value).__name__))
+        obj = _array.array(code, [_integer(v, "%s[%d]" % (arg, i), bits)
+                                  for i, v in enumerate(value)])
+        total = len(obj)
+    if n is not None and total != n:
+        raise ValueError("%s must have n = %d values, got %d" % (arg, n, total))
+    if total == 0:
+        return _Buf(obj, (ctype * 1)(), 0)
+    if _is_numpy(obj):
+        return _Buf(obj, obj.ctypes.data_as(ctypes.POINTER(ctype)), total)
+    return _Buf(obj, (ctype * total).from_buffer(obj), total)
+
+
+def _contact(c: "_lib.gran_contact") -> Contact:
+    values = [getattr(c, name) for name, _ in c._fields_]
+    rec = Contact._make(tuple(v) if isinstance(v, ctypes.Array) else v for v in values)
+    return rec._replace(kind=ContactKind(rec.kind), sliding=bool(rec.sliding))
+
+
+def _trampoline(system: "weakref.ref[System]", fn: Callable[["System"], Any]) -> Callable:
+    """The C post-force callback around *fn*: nothing may unwind through C, so an exception
+    is stored for System.step to re-raise, and the callback returns nonzero to stop."""
+    def call(_sys: Optional[int], _user: Optional[int]) -> int:
+        s = system()  # alive: C calls back only from within s.step()
+        s._in_callback = True
+        try:
+            return 1 if fn(s) else 0
+        except BaseException as exc:
+            s._callback_error = exc
+            return 1
+        finally:
+            s._in_callback = False
+    return call
+
 
 # ---------------------------------------------------------------------------------------
 # the system
@@ -329,6 +421,9 @@ class System:
     def __init__(self) -> None:
         """Create an empty system (gran_create)."""
         self._h: Optional[int] = None
+        self._post_force: Any = None  # the C thunk of the callback, kept alive here
+        self._callback_error: Optional[BaseException] = None
+        self._in_callback = False
         h = c_void_p()
         st = _L.gran_create(byref(h))
         if st != Status.OK or not h.value:
@@ -337,10 +432,16 @@ class System:
 
     # -- lifecycle ----------------------------------------------------------------------
     def close(self) -> None:
-        """Destroy the underlying system (gran_destroy). Idempotent."""
+        """Destroy the underlying system (gran_destroy). Idempotent. Not allowed from the
+        post-force callback (the system is being stepped)."""
+        if getattr(self, "_in_callback", False):
+            raise GranError(int(Status.ERR_STATE), "System.close",
+                            "cannot close a system from its post-force callback; return a "
+                            "true value from the callback to stop step() instead")
         h, self._h = getattr(self, "_h", None), None
         if h:
             _L.gran_destroy(h)
+        self._post_force = None
 
     @property
     def closed(self) -> bool:
@@ -487,9 +588,17 @@ class System:
 
     # -- running ------------------------------------------------------------------------
     def step(self, n: int = 1) -> None:
-        """Advance by *n* velocity-Verlet steps (completed steps are kept on failure)."""
+        """Advance by *n* velocity-Verlet steps (completed steps are kept on failure). If
+        the post-force callback raised, the step it was called in is completed, stepping
+        stops and that exception is raised here."""
         h = self._handle("step")
-        self._check(_L.gran_step(h, _integer(n, "n")), "step")
+        nsteps = _integer(n, "n")
+        self._callback_error = None
+        st = _L.gran_step(h, nsteps)
+        error, self._callback_error = self._callback_error, None
+        if error is not None:
+            raise error
+        self._check(st, "step")
 
     # -- reading state ------------------------------------------------------------------
     def __len__(self) -> int:
@@ -579,3 +688,245 @@ class System:
         t, r = c_double(), c_double()
         self._check(_L.gran_get_energy(h, byref(t), byref(r)), "energy")
         return Energy(t.value, r.value)
+
+    def _vector(self, fn: Any, name: str, *args: Any, width: int = 3) -> Any:
+        """Call fn(handle, *args, out) for one small vector of *width* doubles."""
+        h = self._handle(name)
+        res, ptr = _out_buffer("d", width, 1)
+        self._check(fn(h, *args, ptr), name)
+        return res
+
+    # -- walls --------------------------------------------------------------------------
+    def add_wall_plane(self, axis: int, position: float, side: int = 1) -> int:
+        """Add an infinite plane normal to *axis* (0, 1, 2) at coordinate *position*, with
+        the particles on its high side for *side* = +1 (a floor) or its low side for -1 (a
+        ceiling), as LAMMPS ``fix wall/gran``. Returns the wall id."""
+        h = self._handle("add_wall_plane")
+        wid = c_int(-1)
+        self._check(_L.gran_add_wall_plane(h, _integer(axis, "axis", 32),
+                                           _real(position, "position"),
+                                           _integer(side, "side", 32), byref(wid)),
+                    "add_wall_plane")
+        return wid.value
+
+    def add_wall_cylinder(self, axis: int, c1: float, c2: float, radius: float) -> int:
+        """Add an infinite cylinder along *axis* with the particles inside; (c1, c2) is its
+        center in the other two coordinates in cyclic order: (y, z) for axis 0, (z, x) for
+        axis 1, (x, y) for axis 2. Returns the wall id."""
+        h = self._handle("add_wall_cylinder")
+        wid = c_int(-1)
+        self._check(_L.gran_add_wall_cylinder(h, _integer(axis, "axis", 32), _real(c1, "c1"),
+                                              _real(c2, "c2"), _real(radius, "radius"),
+                                              byref(wid)), "add_wall_cylinder")
+        return wid.value
+
+    @property
+    def wall_count(self) -> int:
+        """Number of walls."""
+        return int(_L.gran_wall_count(self._handle("wall_count")))
+
+    def set_wall_pair_style(self, wall_id: int, model: Union[Model, int, str], kn: float,
+                            gamma_n: float, xmu: float, dampflag: Union[int, bool] = 1) -> None:
+        """Give a wall its own contact law, as :meth:`set_pair_style` (by default a wall
+        uses the particles' law)."""
+        h = self._handle("set_wall_pair_style")
+        m = _to_model(model, "model")
+        self._check(_L.gran_set_wall_pair_style(
+            h, _integer(wall_id, "wall_id", 32), int(m), _real(kn, "kn"),
+            _real(gamma_n, "gamma_n"), _real(xmu, "xmu"), _flag(dampflag, "dampflag")),
+            "set_wall_pair_style")
+
+    def set_wall_tangential(self, wall_id: int, kt: float, gamma_t: float) -> None:
+        """Override the tangential stiffness and damping of a wall with its own law."""
+        h = self._handle("set_wall_tangential")
+        self._check(_L.gran_set_wall_tangential(h, _integer(wall_id, "wall_id", 32),
+                                                _real(kt, "kt"), _real(gamma_t, "gamma_t")),
+                    "set_wall_tangential")
+
+    def set_wall_wiggle(self, wall_id: int, axis: int, amplitude: float, period: float) -> None:
+        """Oscillate a wall along *axis*: displacement A - A cos(2 pi t / period), t from
+        now. Along a plane's normal the plane moves; otherwise its surface slides."""
+        h = self._handle("set_wall_wiggle")
+        self._check(_L.gran_set_wall_wiggle(h, _integer(wall_id, "wall_id", 32),
+                                            _integer(axis, "axis", 32),
+                                            _real(amplitude, "amplitude"),
+                                            _real(period, "period")), "set_wall_wiggle")
+
+    def set_wall_shear(self, wall_id: int, axis: int, velocity: float) -> None:
+        """Move a wall's surface at a constant speed: a plane slides along *axis* (in the
+        plane); a cylinder turns about its own *axis* (counterclockwise for velocity > 0)."""
+        h = self._handle("set_wall_shear")
+        self._check(_L.gran_set_wall_shear(h, _integer(wall_id, "wall_id", 32),
+                                           _integer(axis, "axis", 32),
+                                           _real(velocity, "velocity")), "set_wall_shear")
+
+    def wall_force(self, wall_id: int) -> Any:
+        """The total force (3 values) the particles exerted on a wall at the last force
+        evaluation."""
+        return self._vector(_L.gran_get_wall_force, "wall_force",
+                            _integer(wall_id, "wall_id", 32))
+
+    def wall_motion(self, wall_id: int) -> WallMotion:
+        """A wall's (displacement, velocity), 3 values each, at the current time."""
+        h = self._handle("wall_motion")
+        d, dp = _out_buffer("d", 3, 1)
+        v, vp = _out_buffer("d", 3, 1)
+        self._check(_L.gran_get_wall_motion(h, _integer(wall_id, "wall_id", 32), dp, vp),
+                    "wall_motion")
+        return WallMotion(d, v)
+
+    # -- insertion, removal, types ------------------------------------------------------
+    def insert_random(self, lo: ArrayLike, hi: ArrayLike, n: int, rmin: float, rmax: float,
+                      density: float, v: Optional[ArrayLike] = None, seed: int = 0) -> Any:
+        """Insert up to *n* spheres at random, non-overlapping places in the region
+        [lo, hi], radii uniform in [rmin, rmax], all with velocity *v* (3 values, default
+        zero). The same seed gives the same spheres. Returns the new ids (int64), as
+        many as fitted."""
+        h = self._handle("insert_random")
+        count = _integer(n, "n")
+        if count < 0:
+            raise ValueError("n = %d must be >= 0" % count)
+        ids, ptr = _out_buffer("q", count, 1)
+        done = c_size_t(0)
+        self._check(_L.gran_insert_random(
+            h, _three(lo, "lo"), _three(hi, "hi"), count, _real(rmin, "rmin"),
+            _real(rmax, "rmax"), _real(density, "density"),
+            None if v is None else _three(v, "v"), _seed(seed), ptr, byref(done)),
+            "insert_random")
+        return ids[:done.value]
+
+    def remove_particles(self, ids: ArrayLike) -> None:
+        """Remove particles by id, all-or-nothing; the others keep their ids."""
+        h = self._handle("remove_particles")
+        b = _int_buffer(ids, "ids", "q", None)
+        self._check(_L.gran_remove_particles(h, b.count, b.ptr), "remove_particles")
+
+    def remove_in_region(self, lo: ArrayLike, hi: ArrayLike) -> int:
+        """Remove every particle whose center lies in [lo, hi) on all three axes; returns
+        how many were removed."""
+        h = self._handle("remove_in_region")
+        removed = c_size_t(0)
+        self._check(_L.gran_remove_in_region(h, _three(lo, "lo"), _three(hi, "hi"),
+                                             byref(removed)), "remove_in_region")
+        return removed.value
+
+    def set_types(self, types: ArrayLike) -> None:
+        """Set every particle's integer type (n values in id order; default 0)."""
+        h = self._handle("set_types")
+        n = int(_L.gran_count(h))
+        b = _int_buffer(types, "types", "i", n)
+        self._check(_L.gran_set_types(h, b.ptr, n), "set_types")
+
+    @property
+    def types(self) -> Any:
+        """Particle types (int32), (n,)."""
+        return self._get(_L.gran_get_types, "i", 1, "types")
+
+    def set_frozen_type(self, type: int, frozen: bool = True) -> None:
+        """Freeze (True) or release (False) every particle that has *type* now."""
+        h = self._handle("set_frozen_type")
+        self._check(_L.gran_set_frozen_type(h, _integer(type, "type", 32),
+                                            _flag(frozen, "frozen")), "set_frozen_type")
+
+    # -- external forces and the post-force callback ------------------------------------
+    def _forces(self, fn: Any, f: Optional[ArrayLike], torque: Optional[ArrayLike],
+                method: str) -> None:
+        h = self._handle(method)
+        n = int(_L.gran_count(h))
+        fb = None if f is None else _double_buffer(f, "f", 3, n)
+        tb = None if torque is None else _double_buffer(torque, "torque", 3, n)
+        self._check(fn(h, fb.ptr if fb else None, tb.ptr if tb else None, n), method)
+
+    def set_external(self, f: Optional[ArrayLike] = None,
+                     torque: Optional[ArrayLike] = None) -> None:
+        """Hold a force and a torque (3n values each in id order, None for zero) on every
+        particle, added at each force evaluation until changed or cleared."""
+        self._forces(_L.gran_set_external, f, torque, "set_external")
+
+    def clear_external(self) -> None:
+        """Remove the forces and torques set by :meth:`set_external`."""
+        h = self._handle("clear_external")
+        self._check(_L.gran_clear_external(h), "clear_external")
+
+    def set_post_force_callback(self, fn: Optional[Callable[["System"], Any]]) -> None:
+        """Call ``fn(system)`` after every force evaluation of :meth:`step`: once per step,
+        and after the setup evaluation with which a step() after a change of state begins.
+        Inside it the getters and :meth:`add_forces` may be used; calls that change the
+        system raise GranError (ERR_STATE). A true return value ends step() after the
+        current step with GranError (ERR_CALLBACK); an exception raised by fn ends it
+        likewise, and step() raises that exception. None removes the callback."""
+        h = self._handle("set_post_force_callback")
+        if fn is None:
+            thunk = _lib.POST_FORCE_FN()  # NULL
+        elif not callable(fn):
+            raise TypeError("fn must be callable or None, got %s" % type(fn).__name__)
+        else:
+            # a weak reference: the System owns the thunk, which must not own the System
+            thunk = _lib.POST_FORCE_FN(_trampoline(weakref.ref(self), fn))
+        self._check(_L.gran_set_post_force_callback(h, thunk, None), "set_post_force_callback")
+        self._post_force = thunk  # C keeps only the pointer; freeing the thunk would crash
+
+    def add_forces(self, f: Optional[ArrayLike] = None,
+                   torque: Optional[ArrayLike] = None) -> None:
+        """From the post-force callback only: add forces and torques (3n values each in id
+        order, or None) to the current force evaluation."""
+        self._forces(_L.gran_add_forces, f, torque, "add_forces")
+
+    # -- contacts, energy budget, stress ------------------------------------------------
+    def track_contacts(self, on: bool = True) -> None:
+        """Record every contact at each force evaluation and keep the energy budget;
+        needed by :attr:`contacts`, :attr:`energy_budget` and :attr:`stress`. Turning it on
+        starts the budget afresh."""
+        h = self._handle("track_contacts")
+        self._check(_L.gran_track_contacts(h, _flag(on, "on")), "track_contacts")
+
+    @property
+    def contacts(self) -> List[Contact]:
+        """Every contact of the last force evaluation as :class:`Contact` records, ordered
+        particle pairs first (by i, j), then particle-wall contacts."""
+        h = self._handle("contacts")
+        count = c_size_t(0)
+        self._check(_L.gran_get_contacts(h, None, 0, byref(count)), "contacts")
+        records = (_lib.gran_contact * count.value)()
+        if count.value:
+            self._check(_L.gran_get_contacts(h, records, count.value, byref(count)), "contacts")
+        return [_contact(c) for c in records]
+
+    def contact_history(self, i: int, j: int) -> Any:
+        """The shear history (3 values) of the pair (i, j), oriented for the normal from j
+        to i; zero if they do not touch."""
+        return self._vector(_L.gran_get_contact_history, "contact_history",
+                            _integer(i, "i"), _integer(j, "j"))
+
+    def set_contact_history(self, i: int, j: int, shear: ArrayLike) -> None:
+        """Set the shear history of the pair (i, j) for the next step."""
+        h = self._handle("set_contact_history")
+        self._check(_L.gran_set_contact_history(h, _integer(i, "i"), _integer(j, "j"),
+                                                _three(shear, "shear")), "set_contact_history")
+
+    def wall_contact_history(self, id: int, wall_id: int) -> Any:
+        """The shear history (3 values) of particle *id* on a wall; zero if not touching."""
+        return self._vector(_L.gran_get_wall_contact_history, "wall_contact_history",
+                            _integer(id, "id"), _integer(wall_id, "wall_id", 32))
+
+    def set_wall_contact_history(self, id: int, wall_id: int, shear: ArrayLike) -> None:
+        """Set the shear history of particle *id* on a wall for the next step."""
+        h = self._handle("set_wall_contact_history")
+        self._check(_L.gran_set_wall_contact_history(h, _integer(id, "id"),
+                                                     _integer(wall_id, "wall_id", 32),
+                                                     _three(shear, "shear")),
+                    "set_wall_contact_history")
+
+    @property
+    def energy_budget(self) -> EnergyBudget:
+        """The energy budget since contact tracking was turned on, as of the last step."""
+        h = self._handle("energy_budget")
+        e = _lib.gran_energy()
+        self._check(_L.gran_get_energy_budget(h, byref(e)), "energy_budget")
+        return EnergyBudget._make(getattr(e, name) for name in EnergyBudget._fields)
+
+    @property
+    def stress(self) -> Any:
+        """The pressure tensor (kinetic plus contact virial, compression positive, as
+        LAMMPS compute pressure), 6 values: xx, yy, zz, xy, xz, yz."""
+        return self._vector(_L.gran_get_stress, "stress", width=6)

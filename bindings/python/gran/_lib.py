@@ -13,7 +13,8 @@ from __future__ import annotations
 import ctypes
 import ctypes.util
 import os
-from ctypes import POINTER, c_char_p, c_double, c_int, c_int32, c_int64, c_size_t, c_void_p
+from ctypes import (POINTER, CFUNCTYPE, Structure, c_char_p, c_double, c_int, c_int32, c_int64,
+                    c_size_t, c_uint64, c_void_p)
 from pathlib import Path
 from typing import List, Optional, Tuple
 
@@ -26,9 +27,38 @@ _c_double_p = POINTER(c_double)
 _c_int_p = POINTER(c_int)
 _c_int32_p = POINTER(c_int32)
 _c_int64_p = POINTER(c_int64)
+_c_size_p = POINTER(c_size_t)
 _sys_p = c_void_p  # opaque gran_system *
 _status = c_int    # gran_status (a C enum: int)
 _model = c_int     # gran_model
+_v3 = c_double * 3
+
+#: gran_post_force_fn: int (*)(gran_system *sys, void *user).
+POST_FORCE_FN = CFUNCTYPE(c_int, _sys_p, c_void_p)
+
+
+class gran_contact(Structure):
+    """struct gran_contact: one contact of the last force evaluation (C layout)."""
+    _fields_ = [
+        ("i", c_int64), ("j", c_int64), ("kind", c_int32), ("sliding", c_int32),
+        ("overlap", c_double), ("normal", _v3), ("force", _v3), ("normal_elastic", _v3),
+        ("normal_damping", _v3), ("tangential_elastic", _v3), ("tangential_damping", _v3),
+        ("torque_i", _v3), ("torque_j", _v3), ("shear", _v3),
+    ]
+
+
+class gran_energy(Structure):
+    """struct gran_energy: the energy budget (C layout, 14 doubles)."""
+    _fields_ = [(name, c_double) for name in (
+        "kinetic_translational", "kinetic_rotational", "elastic_normal", "elastic_tangential",
+        "gravitational", "dissipated_normal", "dissipated_tangential", "dissipated_sliding",
+        "dissipated_numerical", "work_walls", "work_external", "injected", "initial",
+        "balance_error")]
+
+
+# gran.h documents gran_contact as 248 bytes without padding; gran_energy is 14 doubles.
+assert ctypes.sizeof(gran_contact) == 248, ctypes.sizeof(gran_contact)
+assert ctypes.sizeof(gran_energy) == 14 * 8, ctypes.sizeof(gran_energy)
 
 #: name -> (restype, argtypes), one entry per function of include/gran.h.
 PROTOTYPES = {
@@ -76,6 +106,40 @@ PROTOTYPES = {
     "gran_get_energy": (_status, [_sys_p, _c_double_p, _c_double_p]),
     "gran_contact_count": (c_size_t, [_sys_p]),
     "gran_neighbor_count": (c_size_t, [_sys_p]),
+    # walls
+    "gran_add_wall_plane": (_status, [_sys_p, c_int, c_double, c_int, _c_int_p]),
+    "gran_add_wall_cylinder": (_status, [_sys_p, c_int, c_double, c_double, c_double, _c_int_p]),
+    "gran_wall_count": (c_size_t, [_sys_p]),
+    "gran_set_wall_pair_style": (_status, [_sys_p, c_int, _model, c_double, c_double, c_double,
+                                           c_int]),
+    "gran_set_wall_tangential": (_status, [_sys_p, c_int, c_double, c_double]),
+    "gran_set_wall_wiggle": (_status, [_sys_p, c_int, c_int, c_double, c_double]),
+    "gran_set_wall_shear": (_status, [_sys_p, c_int, c_int, c_double]),
+    "gran_get_wall_force": (_status, [_sys_p, c_int, _c_double_p]),
+    "gran_get_wall_motion": (_status, [_sys_p, c_int, _c_double_p, _c_double_p]),
+    # insertion, removal, types
+    "gran_insert_random": (_status, [_sys_p, _c_double_p, _c_double_p, c_size_t, c_double,
+                                     c_double, c_double, _c_double_p, c_uint64, _c_int64_p,
+                                     _c_size_p]),
+    "gran_remove_particles": (_status, [_sys_p, c_size_t, _c_int64_p]),
+    "gran_remove_in_region": (_status, [_sys_p, _c_double_p, _c_double_p, _c_size_p]),
+    "gran_set_types": (_status, [_sys_p, _c_int32_p, c_size_t]),
+    "gran_get_types": (_status, [_sys_p, _c_int32_p, c_size_t]),
+    "gran_set_frozen_type": (_status, [_sys_p, c_int32, c_int]),
+    # external forces and the post-force callback
+    "gran_set_external": (_status, [_sys_p, _c_double_p, _c_double_p, c_size_t]),
+    "gran_clear_external": (_status, [_sys_p]),
+    "gran_set_post_force_callback": (_status, [_sys_p, POST_FORCE_FN, c_void_p]),
+    "gran_add_forces": (_status, [_sys_p, _c_double_p, _c_double_p, c_size_t]),
+    # contacts, energy budget, stress
+    "gran_track_contacts": (_status, [_sys_p, c_int]),
+    "gran_get_contacts": (_status, [_sys_p, POINTER(gran_contact), c_size_t, _c_size_p]),
+    "gran_get_contact_history": (_status, [_sys_p, c_int64, c_int64, _c_double_p]),
+    "gran_set_contact_history": (_status, [_sys_p, c_int64, c_int64, _c_double_p]),
+    "gran_get_wall_contact_history": (_status, [_sys_p, c_int64, c_int, _c_double_p]),
+    "gran_set_wall_contact_history": (_status, [_sys_p, c_int64, c_int, _c_double_p]),
+    "gran_get_energy_budget": (_status, [_sys_p, POINTER(gran_energy)]),
+    "gran_get_stress": (_status, [_sys_p, _c_double_p]),
 }
 
 
@@ -94,7 +158,7 @@ def version_mismatch(number: int, path: str = "libgran", expected_major: int = E
 
 
 def _binding_version() -> str:
-    return "%d.1.0" % EXPECTED_MAJOR
+    return "%d.2.0" % EXPECTED_MAJOR
 
 
 def candidates() -> List[Tuple[str, str]]:
@@ -144,7 +208,9 @@ def _try_load(path: str) -> Tuple[Optional[ctypes.CDLL], str]:
     try:
         _declare(lib)
     except AttributeError as exc:
-        return None, "missing symbol: %s" % exc
+        # a library of the same major version but an older minor one
+        return None, "missing symbol: %s (this binding needs libgran >= %s)" % (
+            exc, _binding_version())
     return lib, ""
 
 
