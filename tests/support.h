@@ -18,6 +18,28 @@
 #define M_PI 3.14159265358979323846
 #endif
 
+/* ---- small helpers the suites share ---------------------------------------------------- */
+
+static inline double dot3(const double *a, const double *b) {
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+static inline double norm3(const double *a) { return sqrt(dot3(a, a)); }
+
+static inline double sphere_mass(double radius, double density) {
+    return density * 4.0 / 3.0 * M_PI * radius * radius * radius;
+}
+
+/* splitmix64 in [0, 1): small and deterministic, so that a scene is the same in every run
+ * and in every code it is given to (LAMMPS included), independent of libgran's own. */
+static inline double splitmix_uniform(uint64_t *state) {
+    uint64_t z = (*state += 0x9e3779b97f4a7c15ULL);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    z ^= z >> 31;
+    return (double)(z >> 11) * (1.0 / 9007199254740992.0);
+}
+
 /* Nonzero under `make memcheck`, where tests may use fewer steps. */
 static inline int test_quick(void) { return getenv("GRAN_TEST_QUICK") != NULL; }
 

@@ -5,12 +5,6 @@
 
 /* ---- small vector helpers ------------------------------------------------------------ */
 
-static double dot3(const double *a, const double *b) {
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-
-static double norm3(const double *a) { return sqrt(dot3(a, a)); }
-
 static double dist3(const double *a, const double *b) {
     const double d[3] = {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
     return norm3(d);

@@ -12,17 +12,7 @@
 
 /* ---- small vector helpers ------------------------------------------------------------ */
 
-static double dot3(const double *a, const double *b) {
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-
-static double norm3(const double *a) { return sqrt(dot3(a, a)); }
-
 /* ---- analytic results ---------------------------------------------------------------- */
-
-static double sphere_mass(double radius, double density) {
-    return density * 4.0 / 3.0 * M_PI * radius * radius * radius;
-}
 
 static double reduced_mass(double m0, double m1) { return m0 * m1 / (m0 + m1); }
 

@@ -10,25 +10,10 @@
 
 /* ---- helpers ------------------------------------------------------------------------ */
 
-/* splitmix64: a small deterministic generator. */
 static uint64_t rng_state;
-static double uniform(void) {
-    uint64_t z = (rng_state += 0x9e3779b97f4a7c15ULL);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-    z ^= z >> 31;
-    return (double)(z >> 11) * (1.0 / 9007199254740992.0);
-}
+static double uniform(void) { return splitmix_uniform(&rng_state); }
 
 static double symmetric(double scale) { return scale * (2.0 * uniform() - 1.0); }
-
-static double dot3(const double *a, const double *b) {
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-
-static double sphere_mass(double radius, double density) {
-    return density * 4.0 / 3.0 * M_PI * radius * radius * radius;
-}
 
 static const gran_model MODELS[4] = {GRAN_HOOKE, GRAN_HOOKE_HISTORY, GRAN_HERTZ_HISTORY,
                                      GRAN_HERTZIAN};

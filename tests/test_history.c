@@ -6,20 +6,10 @@
 
 /* ---- small helpers -------------------------------------------------------------------- */
 
-static double dot3(const double *a, const double *b) {
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-
-static double norm3(const double *a) { return sqrt(dot3(a, a)); }
-
 static void cross3(const double *a, const double *b, double *c) {
     c[0] = a[1] * b[2] - a[2] * b[1];
     c[1] = a[2] * b[0] - a[0] * b[2];
     c[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-static double sphere_mass(double radius, double density) {
-    return density * 4.0 / 3.0 * M_PI * radius * radius * radius;
 }
 
 /* Deterministic uniform numbers in [0, 1), so every run builds the same bed. */

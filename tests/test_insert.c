@@ -174,18 +174,7 @@ static const char *element(char *out, size_t size, const char *name, int k) {
 /* ------------------------------------------------------------------------------------ */
 /* Scenes */
 
-/* splitmix64, for deterministic scenes independent of the library's generator. */
-static double uniform(uint64_t *rng, double lo, double hi) {
-    uint64_t z = (*rng += 0x9E3779B97F4A7C15ULL);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-    z ^= z >> 31;
-    return lo + (hi - lo) * (double)(z >> 11) / 9007199254740992.0;
-}
-
-static double sphere_mass(double radius, double density) {
-    return density * 4.0 / 3.0 * M_PI * radius * radius * radius;
-}
+static double uniform(uint64_t *rng, double lo, double hi) { return lo + (hi - lo) * splitmix_uniform(rng); }
 
 typedef struct {
     int axis;

@@ -32,15 +32,8 @@ typedef struct {
     double *x, *v, *omega, *radius, *density;
 } setup;
 
-/* splitmix64: a small deterministic generator, so both codes see the same input. */
 static uint64_t rng_state;
-static double uniform(void) {
-    uint64_t z = (rng_state += 0x9e3779b97f4a7c15ULL);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-    z ^= z >> 31;
-    return (double)(z >> 11) * (1.0 / 9007199254740992.0);
-}
+static double uniform(void) { return splitmix_uniform(&rng_state); }
 
 static void allocate(setup *s, size_t n) {
     s->n = n;

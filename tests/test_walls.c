@@ -12,10 +12,6 @@
 
 /* ---- small helpers ------------------------------------------------------------------- */
 
-static double sphere_mass(double radius, double density) {
-    return density * 4.0 / 3.0 * M_PI * radius * radius * radius;
-}
-
 static void assert_rel(double measured, double expected, double rel, const char *what) {
     if (!(fabs(measured - expected) <= rel * fabs(expected)))
         fail_msg("%s = %.12g, expected %.12g (relative error %.3g > %.3g)", what, measured,
@@ -131,15 +127,8 @@ typedef struct {
     double x[3 * BED_N], v[3 * BED_N], w[3 * BED_N], radius[BED_N], density[BED_N];
 } bed;
 
-/* splitmix64, so that both codes see the same input */
 static uint64_t rng_state;
-static double uniform(void) {
-    uint64_t z = (rng_state += 0x9e3779b97f4a7c15ULL);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-    z ^= z >> 31;
-    return (double)(z >> 11) * (1.0 / 9007199254740992.0);
-}
+static double uniform(void) { return splitmix_uniform(&rng_state); }
 
 /* One jittered square layer of spacing a in x and y, at random heights 0.6 to 1.4 so that
  * the spheres land at different times and meet their neighbors on the rebound; random
