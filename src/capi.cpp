@@ -8,58 +8,16 @@
 #include <utility>
 #include <vector>
 
+#include "capi_util.hpp"
 #include "error.hpp"
 #include "gran.h"
 #include "system.hpp"
 
-struct gran_system {
-    gran::System sys;
-    std::string error;
-};
-
 namespace {
 
+using namespace gran::capi;
 using gran::fail;
 using gran::num;
-
-// Record a message on sys; without memory for it, record nothing rather than throw.
-void record(const gran_system *sys, const char *message) noexcept {
-    if (!sys) return;
-    std::string &error = const_cast<gran_system *>(sys)->error;
-    try {
-        error = message;
-    } catch (...) {
-        error.clear();
-    }
-}
-
-// Run body; turn whatever it throws into a status and a message on sys.
-template <class Body>
-gran_status guarded(const gran_system *sys, Body &&body) noexcept {
-    try {
-        body();
-        record(sys, "");
-        return GRAN_OK;
-    } catch (const gran::Error &e) {
-        record(sys, e.what());
-        return e.status();
-    } catch (const std::bad_alloc &) {
-        record(sys, "out of memory");
-        return GRAN_ERR_NOMEM;
-    } catch (const std::exception &e) {
-        record(sys, "internal error (please report it): ");
-        if (sys) {
-            try {
-                const_cast<gran_system *>(sys)->error += e.what();
-            } catch (...) {
-            }
-        }
-        return GRAN_ERR_INTERNAL;
-    } catch (...) {
-        record(sys, "internal error (please report it): unknown exception");
-        return GRAN_ERR_INTERNAL;
-    }
-}
 
 // Enum arguments are read as the integers they are, so that a value outside the
 // enum is not undefined behaviour before it can be rejected.
@@ -68,21 +26,6 @@ template <class Enum> int as_int(const Enum &value) {
     static_assert(sizeof code == sizeof value, "enums are int-sized");
     std::memcpy(&code, &value, sizeof code);
     return code;
-}
-
-// gran_system with a NULL check: the error can go nowhere but the status.
-#define GRAN_REQUIRE_HANDLE(sys)                                                             \
-    do {                                                                                     \
-        if (!(sys)) return GRAN_ERR_INVALID;                                                 \
-    } while (0)
-
-void need(const void *ptr, const char *name) {
-    if (!ptr) fail(GRAN_ERR_INVALID, std::string(name) + " is NULL");
-}
-
-void need_finite(double value, const std::string &name) {
-    if (!std::isfinite(value))
-        fail(GRAN_ERR_INVALID, name + " = " + num(value) + " is not finite");
 }
 
 void need_positive(double value, const std::string &name) {
@@ -95,30 +38,12 @@ void need_nonnegative(double value, const std::string &name) {
     if (value < 0.0) fail(GRAN_ERR_INVALID, name + " = " + num(value) + " must be >= 0");
 }
 
-void need_flag(int value, const char *name) {
-    if (value != 0 && value != 1)
-        fail(GRAN_ERR_INVALID, std::string(name) + " = " + std::to_string(value) +
-                                   " must be 0 or 1");
-}
-
-std::string element(const char *name, size_t k) {
-    return std::string(name) + "[" + std::to_string(k) + "]";
-}
-
 void need_all_finite(const double *a, size_t count, const char *name) {
     for (size_t k = 0; k < count; ++k) need_finite(a[k], element(name, k));
 }
 
 void need_all_positive(const double *a, size_t count, const char *name) {
     for (size_t k = 0; k < count; ++k) need_positive(a[k], element(name, k));
-}
-
-void need_capacity(const gran_system *sys, size_t n, const char *name) {
-    const size_t count = sys->sys.particles().size();
-    if (n < count)
-        fail(GRAN_ERR_RANGE, std::string(name) + " holds " + std::to_string(n) +
-                                 " particles but the system has " + std::to_string(count) +
-                                 "; pass a buffer of at least gran_count() particles");
 }
 
 void need_exact_count(const gran_system *sys, size_t n) {
@@ -154,22 +79,6 @@ void need_law(const gran_model &model, double kn, double gamma_n, double xmu, in
     need_flag(dampflag, "dampflag");
 }
 
-// A region [lo, hi] with hi > lo on every axis; infinite corners only if allowed.
-void need_region(const double *lo, const double *hi, bool infinite_allowed) {
-    need(lo, "lo");
-    need(hi, "hi");
-    for (int a = 0; a < 3; ++a) {
-        if (!infinite_allowed || std::isnan(lo[a]) || std::isnan(hi[a])) {
-            need_finite(lo[a], element("lo", a));
-            need_finite(hi[a], element("hi", a));
-        }
-        if (!(hi[a] > lo[a]))
-            fail(GRAN_ERR_INVALID, "hi[" + std::to_string(a) + "] = " + num(hi[a]) +
-                                       " must be greater than lo[" + std::to_string(a) +
-                                       "] = " + num(lo[a]));
-    }
-}
-
 // The storage index of a particle id passed as the argument name.
 size_t index_named(const gran_system *sys, int64_t id, const char *name) {
     try {
@@ -184,20 +93,6 @@ std::pair<size_t, size_t> need_pair(const gran_system *sys, int64_t i, int64_t j
     if (i == j)
         fail(GRAN_ERR_INVALID, "i = j = " + std::to_string(i) + ": a contact needs two particles");
     return {index_named(sys, i, "i"), index_named(sys, j, "j")};
-}
-
-// Copy a per-particle array out, in ascending id order.
-template <class T>
-gran_status copy_out(const gran_system *sys, T *out, size_t n,
-                     std::vector<T> gran::Particles::*field, const char *name) {
-    GRAN_REQUIRE_HANDLE(sys);
-    return guarded(sys, [&] {
-        need(out, name);
-        need_capacity(sys, n, name);
-        const gran::Particles &p = sys->sys.particles();
-        const std::vector<T> &src = p.*field;
-        p.gather(src, src.size() / std::max<size_t>(p.size(), 1), out);
-    });
 }
 
 } // namespace
