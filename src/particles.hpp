@@ -6,11 +6,20 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
 
 namespace gran {
+
+// A sphere's mass, in the operation order of LAMMPS's read_data so that masses agree to
+// the bit; false unless it and the moment of inertia 2/5 m r^2 are finite and > 0.
+inline bool sphere_mass(double r, double density, double &mass) {
+    mass = density * (4.0 * M_PI / 3.0 * r * r * r);
+    const double inertia = 0.4 * mass * r * r;
+    return mass > 0.0 && std::isfinite(mass) && inertia > 0.0 && std::isfinite(inertia);
+}
 
 struct Particles {
     std::vector<double> x, v, omega, force, torque; // 3 per particle
@@ -18,6 +27,7 @@ struct Particles {
     std::vector<int64_t> id;
     std::vector<int32_t> image; // 3 per particle
     std::vector<int32_t> type;
+    std::vector<int64_t> external_id; // the LAMMPS id from a data file, or -1
     std::vector<unsigned char> frozen;
     // Held external force and torque, 6 per particle, or empty when none is set.
     std::vector<double> external;
@@ -56,6 +66,7 @@ struct Particles {
         grow(id, n);
         grow(image, 3 * n);
         grow(type, n);
+        grow(external_id, n, int64_t(-1));
         grow(frozen, n);
         if (!external.empty()) grow(external, 6 * n);
         grow(wall_shear, 3 * walls * n);
@@ -106,6 +117,7 @@ struct Particles {
         permute_field(id, 1, order, done, id_scratch);
         permute_field(image, 3, order, done, int_scratch);
         permute_field(type, 1, order, done, int_scratch);
+        permute_field(external_id, 1, order, done, id_scratch);
         permute_field(frozen, 1, order, done, flag_scratch);
         if (!external.empty()) permute_field(external, 6, order, done, scratch.data());
         if (walls) permute_field(wall_shear, 3 * walls, order, done, scratch.data());
@@ -113,9 +125,9 @@ struct Particles {
     }
 
 private:
-    template <class T> static void grow(std::vector<T> &a, size_t n) {
+    template <class T> static void grow(std::vector<T> &a, size_t n, T fill = T()) {
         a.reserve(n);
-        a.resize(n, T());
+        a.resize(n, fill);
     }
     template <class T>
     static void permute_field(std::vector<T> &a, size_t stride, const std::vector<uint32_t> &order,

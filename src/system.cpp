@@ -92,28 +92,39 @@ void System::wrap_input(double *xs, int32_t *images, size_t n) const {
                                            " is too many box lengths away from the box");
 }
 
+void System::clear_box() {
+    if (p_.size() > 0) fail(GRAN_ERR_STATE, "the box cannot be cleared once particles have been added");
+    box_ = Box();
+    needs_setup_ = true;
+}
+
 void System::add_particles(size_t n, const double *x, const double *v, const double *omega,
-                           const double *radius, const double *density, int64_t *ids) {
+                           const double *radius, const double *density, int64_t *ids,
+                           const Imported &imported) {
     require_room(n);
     require_in_box(x, n);
     const size_t old_n = p_.size();
     std::vector<double> masses(n);
     for (size_t k = 0; k < n; ++k) {
         const double r = radius[k];
-        // the operation order of LAMMPS's read_data, for bitwise-equal masses
-        masses[k] = density[k] * (4.0 * M_PI / 3.0 * r * r * r);
-        const double inertia = 0.4 * masses[k] * r * r;
-        if (!(masses[k] > 0.0) || !std::isfinite(masses[k]) || !(inertia > 0.0) ||
-            !std::isfinite(inertia))
+        if (!sphere_mass(r, density[k], masses[k]))
             fail(GRAN_ERR_INVALID, "radius[" + std::to_string(k) + "] = " + num(r) +
                                        " with density[" + std::to_string(k) + "] = " +
                                        num(density[k]) + " gives mass " + num(masses[k]) +
-                                       " and moment of inertia " + num(inertia) +
+                                       " and moment of inertia " + num(0.4 * masses[k] * r * r) +
                                        ", beyond the range of doubles; rescale the units");
     }
     std::vector<double> xs(x, x + 3 * n);
     std::vector<int32_t> images(3 * n, 0);
     wrap_input(xs.data(), images.data(), n);
+    if (imported.image)
+        for (size_t k = 0; k < 3 * n; ++k) {
+            const int64_t sum = int64_t(images[k]) + imported.image[k];
+            if (sum < INT32_MIN || sum > INT32_MAX)
+                fail(GRAN_ERR_INVALID, "image count " + std::to_string(sum) + " of particle " +
+                                           std::to_string(k / 3) + " of this call does not fit in 32 bits");
+            images[k] = static_cast<int32_t>(sum);
+        }
     try {
         p_.resize(old_n + n);
     } catch (...) {
@@ -137,6 +148,8 @@ void System::add_particles(size_t n, const double *x, const double *v, const dou
         }
         p_.radius[i] = radius[k];
         p_.mass[i] = masses[k];
+        if (imported.type) p_.type[i] = imported.type[k];
+        if (imported.external_id) p_.external_id[i] = imported.external_id[k];
         p_.id[i] = first_id + static_cast<int64_t>(k);
         p_.slot.push_back(static_cast<uint32_t>(i));
         if (ids) ids[k] = p_.id[i];

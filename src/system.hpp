@@ -19,6 +19,14 @@
 
 namespace gran {
 
+// What a LAMMPS data file gives beyond gran_add_particles: n values each, or null for
+// type 0, no LAMMPS id (-1) and image counts from the positions alone.
+struct Imported {
+    const int32_t *type = nullptr;
+    const int64_t *external_id = nullptr;
+    const int32_t *image = nullptr; // added to the images that wrapping gives
+};
+
 class System {
 public:
     void set_box(const double lo[3], const double hi[3], const bool periodic[3]);
@@ -31,7 +39,8 @@ public:
 
     // Arrays as in gran_add_particles; v and omega may be null.
     void add_particles(size_t n, const double *x, const double *v, const double *omega,
-                       const double *radius, const double *density, int64_t *ids);
+                       const double *radius, const double *density, int64_t *ids,
+                       const Imported &imported = Imported());
     void set_frozen(size_t index, bool frozen);
     void set_positions(const double *x);
     void set_velocities(const double *v);
@@ -86,6 +95,9 @@ public:
     // Throws GRAN_ERR_RANGE for an id that names no particle.
     size_t index_of(int64_t id) const;
     const Particles &particles() const { return p_; }
+    const Box &box() const { return box_; }
+    // Forget the box, as before gran_set_box (only while there are no particles).
+    void clear_box();
     // Position of particle i wrapped into the box, with its image counts.
     void wrapped(size_t i, double x[3], int32_t image[3]) const;
     void energy(double &translational, double &rotational) const;
