@@ -552,6 +552,157 @@ GRAN_API size_t gran_neighbor_count(const gran_system *sys);
 /** @} */
 
 /* ------------------------------------------------------------------------------------ */
+/** @name Input and output
+ * LAMMPS data files in, LAMMPS text dumps and VTK files out (see @ref io "Input and
+ * output"). Particles read from a data file keep their LAMMPS id and type. Files are
+ * written atomically: to a temporary file in the same directory, flushed to disk, then
+ * renamed over the target, so that a reader sees the old file or the new one, never a
+ * part. The temporary file is named `.NAME.PID.N.tmp`; it is created with mode 0666 less
+ * the umask and removed if the write fails. The writers may be called from the post-force
+ * callback. */
+/** @{ */
+
+/**
+ * @brief Add the particles of a LAMMPS data file of atom style `sphere` (or `granular`,
+ *        which has the same columns). All-or-nothing.
+ *
+ * The first line is a title and is skipped. The header may give `N atoms`,
+ * `N atom types`, `xlo xhi`, `ylo yhi` and `zlo zhi` (LAMMPS's default bounds are
+ * -0.5 0.5); counts of bonds, angles and the like must be 0, and tilted (triclinic)
+ * boxes are refused. The sections read are `Atoms`, one line per atom
+ * `id type diameter density x y z [ix iy iz]`, and `Velocities`, one line per atom
+ * `id vx vy vz wx wy wz` (zero without it); a `Masses` section is skipped, since the mass
+ * comes from the density. A comment after `Atoms` (`Atoms # sphere`) must name `sphere` or
+ * `granular`. `#` starts a comment anywhere; blank lines are ignored.
+ *
+ * The box: without one, the header's bounds become the box, with every axis non-periodic
+ * (call gran_set_box() first for periodic axes). With one, the header's bounds must equal
+ * it exactly, and its periodicity applies.
+ *
+ * Each atom becomes a sphere of radius diameter/2 and mass density pi/6 diameter^3,
+ * computed as LAMMPS read_data does. On a periodic axis the position is wrapped into the
+ * box as LAMMPS does, and the image count is the file's flag plus the periods wrapped,
+ * so that the unwrapped position is x + i L. On a non-periodic axis the flag must be 0
+ * (LAMMPS resets it to 0 with a warning) and x must lie in [lo, hi]. Particles are added
+ * in ascending LAMMPS id order, so that libgran ids follow LAMMPS ids; each keeps its
+ * LAMMPS id (gran_find_lammps_id(), gran_get_lammps_ids()) and its type (gran_get_types()).
+ * Numbers are read independently of the C locale.
+ * @param[in,out] sys   The system.
+ * @param[in]      path  The data file.
+ * @param[out]     added Receives the number of particles added (0 on failure), or NULL.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL handle or @p path.
+ * @retval GRAN_ERR_IO      The file cannot be read; the message names it and the reason.
+ * @retval GRAN_ERR_FORMAT  Malformed content; the message gives the line number. Among
+ *                          others: a line with the wrong number of fields or a field that
+ *                          is not a number, a non-finite value, diameter or density <= 0,
+ *                          an id < 1 or given twice, a type < 1 or above `atom types`,
+ *                          fewer or more lines in a section than the header's atoms, a
+ *                          Velocities id not in Atoms, or a particle outside the box on a
+ *                          non-periodic axis.
+ * @retval GRAN_ERR_STATE   The header's bounds differ from the box already set, a LAMMPS
+ *                          id is already held by a particle of the system, or called from
+ *                          the post-force callback.
+ * @retval GRAN_ERR_RANGE   The system would exceed 2^27 particles.
+ * @retval GRAN_ERR_NOMEM   Allocation failed.
+ */
+GRAN_API gran_status gran_read_lammps_data(gran_system *sys, const char *path, size_t *added);
+
+/**
+ * @brief The libgran id of the particle with a LAMMPS id. Takes time proportional to the
+ *        number of particles; for many, read gran_get_lammps_ids() once.
+ * @param[in]  sys       The system.
+ * @param[in]  lammps_id The id in the data file.
+ * @param[out] id        Receives the libgran id.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL pointer.
+ * @retval GRAN_ERR_RANGE   No particle has this LAMMPS id (@p id is left unchanged).
+ */
+GRAN_API gran_status gran_find_lammps_id(const gran_system *sys, int64_t lammps_id,
+                                         int64_t *id);
+
+/**
+ * @brief Every particle's LAMMPS id, in ascending (libgran) id order; -1 for particles
+ *        that did not come from a data file.
+ * @param[in]  sys The system.
+ * @param[out] out Buffer of @p n values.
+ * @param[in]  n   Capacity in particles.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL pointer.
+ * @retval GRAN_ERR_RANGE   @p n < gran_count().
+ */
+GRAN_API gran_status gran_get_lammps_ids(const gran_system *sys, int64_t *out, size_t n);
+
+/**
+ * @brief Write the current state as one frame of a LAMMPS text dump.
+ *
+ * The frame is `ITEM: TIMESTEP` (gran_current_step()), `ITEM: NUMBER OF ATOMS`,
+ * `ITEM: BOX BOUNDS` with `pp` for periodic axes and `ff` for the others and lo hi per axis,
+ * then `ITEM: ATOMS id type radius x y z vx vy vz omegax omegay omegaz fx fy fz`, one line
+ * per particle in ascending libgran id order. The id is the particle's LAMMPS id if it
+ * came from a data file, else its libgran id + 1, since LAMMPS ids start at 1 (the two
+ * may collide when a system mixes both). Positions are wrapped (as gran_get_positions()),
+ * forces are those of the last evaluation (as gran_get_forces()), and doubles are written
+ * with `%.17g`, which reads back to the same bits. LAMMPS tools (OVITO, VMD, Pizza.py)
+ * read the file as a dump of style custom.
+ * @param[in] sys    The system.
+ * @param[in] path   The file.
+ * @param[in] append 0 to replace the file, 1 to add a frame at its end (a missing file is
+ *                   created). Appending copies the old frames into the temporary file,
+ *                   so its cost grows with the file.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL handle or @p path, or @p append not 0/1.
+ * @retval GRAN_ERR_STATE   The box has not been set.
+ * @retval GRAN_ERR_IO      The file cannot be written (or, to append, read); the message
+ *                          names it and the reason. The target is left as it was.
+ * @retval GRAN_ERR_NOMEM   Allocation failed.
+ */
+GRAN_API gran_status gran_write_lammps_dump(const gran_system *sys, const char *path,
+                                            int append);
+
+/**
+ * @brief Write the particles as a VTK XML PolyData file (`.vtp`, ASCII), for ParaView or
+ *        VisIt.
+ *
+ * One point per particle in ascending id order, at its wrapped position, each a vertex
+ * cell, with point data `id` (Int64, the libgran id), `type` (Int32), `radius`,
+ * `velocity`, `angular_velocity` and `force` (Float64; vectors of 3 components). In
+ * ParaView, glyph the points as spheres scaled by `radius`.
+ * @param[in] sys  The system.
+ * @param[in] path The file.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL handle or @p path.
+ * @retval GRAN_ERR_IO      The file cannot be written; the message names it and the
+ *                          reason. The target is left as it was.
+ * @retval GRAN_ERR_NOMEM   Allocation failed.
+ */
+GRAN_API gran_status gran_write_vtk(const gran_system *sys, const char *path);
+
+/**
+ * @brief Write the walls, where they are now, as VTK XML PolyData (`.vtp`, ASCII) clipped
+ *        to the region [@p lo, @p hi].
+ *
+ * A plane becomes the rectangle where it cuts the region (nothing if it misses it). A
+ * cylinder becomes a tube of 64 flat sides along its axis from lo to hi on that axis,
+ * each side two triangles; its cross-section is not clipped. Cell data `wall` (Int32)
+ * gives each cell's wall id. Infinite walls need a finite region: the box is a natural
+ * choice.
+ * @param[in] sys  The system.
+ * @param[in] path The file.
+ * @param[in] lo   Low corner, 3 finite values.
+ * @param[in] hi   High corner, 3 finite values, each > @p lo.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL pointer, non-finite corner, or hi <= lo on an axis.
+ * @retval GRAN_ERR_IO      The file cannot be written; the message names it and the
+ *                          reason. The target is left as it was.
+ * @retval GRAN_ERR_NOMEM   Allocation failed.
+ */
+GRAN_API gran_status gran_write_vtk_walls(const gran_system *sys, const char *path,
+                                          const double lo[3], const double hi[3]);
+
+/** @} */
+
+/* ------------------------------------------------------------------------------------ */
 /** @name Walls
  * Granular walls, as LAMMPS `fix wall/gran`: the particle-particle contact law with the
  * wall as a body of infinite mass and infinite radius. The effective mass of a

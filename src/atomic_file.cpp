@@ -1,0 +1,125 @@
+// Atomic replacement of a file: write a temporary file in the same directory (so that
+// rename stays within one file system, where POSIX makes it atomic), fsync it, rename.
+#include <cerrno>
+#include <cstdarg>
+#include <cstdio>
+#include <string>
+#include <system_error>
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include "error.hpp"
+#include "io.hpp"
+
+namespace gran {
+
+namespace {
+
+constexpr size_t kChunk = 1 << 20; // written out whenever the buffer holds this much
+
+std::string reason(int error) { return std::error_code(error, std::generic_category()).message(); }
+
+// Write all of [data, data + size) to fd; returns 0 or the errno of the failure.
+int write_all(int fd, const char *data, size_t size) {
+    while (size > 0) {
+        const ssize_t done = ::write(fd, data, size);
+        if (done < 0) {
+            if (errno == EINTR) continue;
+            return errno;
+        }
+        data += done;
+        size -= static_cast<size_t>(done);
+    }
+    return 0;
+}
+
+} // namespace
+
+AtomicFile::AtomicFile(const std::string &path) : path_(path) {
+    const size_t slash = path.rfind('/');
+    const std::string dir = slash == std::string::npos ? "" : path.substr(0, slash + 1);
+    const std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
+    if (base.empty()) fail_io("writing", EISDIR);
+    // a hidden name no other writer uses: O_EXCL skips those that exist, whoever made them
+    const std::string stem = dir + "." + base + "." + std::to_string(::getpid()) + ".";
+    for (unsigned n = 0; fd_ < 0; ++n) {
+        temp_ = stem + std::to_string(n) + ".tmp";
+        fd_ = ::open(temp_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+        if (fd_ < 0 && (errno != EEXIST || n == 1000)) {
+            const int error = errno;
+            temp_.clear();
+            fail_io("creating a temporary file beside it (in '" + (dir.empty() ? "." : dir) + "')",
+                    error);
+        }
+    }
+    buffer_.reserve(kChunk + 4096);
+}
+
+AtomicFile::~AtomicFile() {
+    if (fd_ >= 0) ::close(fd_);
+    if (!temp_.empty()) ::unlink(temp_.c_str());
+}
+
+void AtomicFile::fail_io(const std::string &doing, int error) const {
+    fail(GRAN_ERR_IO, "cannot write '" + path_ + "': " + doing + " failed: " + reason(error));
+}
+
+void AtomicFile::copy_target() {
+    const int in = ::open(path_.c_str(), O_RDONLY | O_CLOEXEC);
+    if (in < 0) {
+        if (errno == ENOENT) return; // appending to nothing
+        fail_io("reading it to append", errno);
+    }
+    flush();
+    std::string chunk(kChunk, '\0');
+    for (;;) {
+        const ssize_t got = ::read(in, &chunk[0], chunk.size());
+        if (got < 0 && errno == EINTR) continue;
+        const int error = got < 0 ? errno : write_all(fd_, chunk.data(), static_cast<size_t>(got));
+        if (got <= 0 || error) {
+            ::close(in);
+            if (got < 0) fail_io("reading it to append", error);
+            if (error) fail_io("writing the temporary file", error);
+            return;
+        }
+    }
+}
+
+void AtomicFile::print(const char *format, ...) {
+    char line[1024];
+    va_list args;
+    va_start(args, format);
+    const int size = std::vsnprintf(line, sizeof line, format, args);
+    va_end(args);
+    if (size < 0) fail(GRAN_ERR_INTERNAL, "formatting a line of '" + path_ + "' failed");
+    if (static_cast<size_t>(size) < sizeof line) {
+        buffer_.append(line, static_cast<size_t>(size));
+    } else { // a line this long is rare: format it again into room of its size
+        const size_t old = buffer_.size();
+        buffer_.resize(old + static_cast<size_t>(size) + 1);
+        va_start(args, format);
+        std::vsnprintf(&buffer_[old], static_cast<size_t>(size) + 1, format, args);
+        va_end(args);
+        buffer_.resize(old + static_cast<size_t>(size));
+    }
+    if (buffer_.size() >= kChunk) flush();
+}
+
+void AtomicFile::flush() {
+    if (const int error = write_all(fd_, buffer_.data(), buffer_.size()))
+        fail_io("writing the temporary file", error);
+    buffer_.clear();
+}
+
+void AtomicFile::commit() {
+    flush();
+    if (::fsync(fd_) != 0) fail_io("flushing the temporary file to disk", errno);
+    const int closed = ::close(fd_);
+    fd_ = -1;
+    if (closed != 0) fail_io("closing the temporary file", errno);
+    if (::rename(temp_.c_str(), path_.c_str()) != 0) fail_io("renaming the temporary file over it", errno);
+    temp_.clear();
+}
+
+} // namespace gran
