@@ -138,7 +138,6 @@ struct DataFile {
     std::vector<double> diameter, density, x, v, omega;
     std::vector<size_t> line;
     std::unordered_map<int64_t, size_t> index; // LAMMPS id -> row
-    size_t last_line = 0;
 };
 
 class DataReader {
@@ -147,6 +146,7 @@ public:
 
     void parse(std::string_view text, DataFile &out) {
         d_ = &out;
+        text_size_ = text.size();
         Lines lines(text);
         lines.skip(); // the title, as LAMMPS always skips the first line
         Line line;
@@ -184,9 +184,8 @@ public:
             }
             have_line = lines.next(line);
         }
-        d_->last_line = lines.last_number();
         if (!atoms && d_->natoms > 0)
-            bad(d_->last_line, "the file ends without an Atoms section; the header announces " +
+            bad(lines.last_number(), "the file ends without an Atoms section; the header announces " +
                                    std::to_string(d_->natoms) + " atoms");
     }
 
@@ -223,8 +222,10 @@ private:
         if (!parse_number(line.fields[k], value, ec) && ec != std::errc::result_out_of_range)
             bad(line.number, std::string(name) + " = '" + std::string(line.fields[k]) + "' is not an integer");
         if (ec == std::errc::result_out_of_range || value < min || value > max)
-            bad(line.number, std::string(name) + " = " + std::string(line.fields[k]) + " must lie in [" +
-                                 std::to_string(min) + ", " + std::to_string(max) + "]");
+            bad(line.number, std::string(name) + " = " + std::string(line.fields[k]) +
+                                 (max == INT64_MAX ? " must be >= " + std::to_string(min)
+                                                   : " must lie in [" + std::to_string(min) + ", " +
+                                                         std::to_string(max) + "]"));
         return value;
     }
 
@@ -250,8 +251,9 @@ private:
         } else if (keyword == "bonds" || keyword == "angles" || keyword == "dihedrals" ||
                    keyword == "impropers" || keyword == "ellipsoids" || keyword == "lines" ||
                    keyword == "triangles" || keyword == "bodies") {
-            if (integer(line, 0, keyword.c_str(), 0, INT64_MAX) != 0)
-                bad(line.number, "the file has " + keyword + "; atom_style sphere has none");
+            if (const int64_t count = integer(line, 0, keyword.c_str(), 0, INT64_MAX))
+                bad(line.number, "the header gives " + std::to_string(count) + " " + keyword +
+                                     "; atom_style sphere has none");
         } else if (keyword == "bond types" || keyword == "angle types" || keyword == "dihedral types" ||
                    keyword == "improper types" || keyword.rfind("extra ", 0) == 0) {
             integer(line, 0, keyword.c_str(), 0, INT64_MAX); // counts that matter only with bonds
@@ -281,14 +283,17 @@ private:
 
     void read_atoms(Lines &lines, Line &line) {
         const size_t n = static_cast<size_t>(d_->natoms);
-        d_->id.reserve(n);
-        d_->type.reserve(n);
-        d_->diameter.reserve(n);
-        d_->density.reserve(n);
-        d_->line.reserve(n);
-        d_->x.reserve(3 * n);
-        d_->image.reserve(3 * n);
-        d_->index.reserve(n);
+        // room for the atoms the file can hold: a header may promise more than there are
+        // lines, but an Atoms line takes at least 14 characters
+        const size_t room = std::min(n, text_size_ / 14 + 1);
+        d_->id.reserve(room);
+        d_->type.reserve(room);
+        d_->diameter.reserve(room);
+        d_->density.reserve(room);
+        d_->line.reserve(room);
+        d_->x.reserve(3 * room);
+        d_->image.reserve(3 * room);
+        d_->index.reserve(room);
         const int64_t max_type = d_->ntypes < 0 ? INT32_MAX : d_->ntypes;
         static const char *const kX[3] = {"x", "y", "z"}, *const kImage[3] = {"ix", "iy", "iz"};
         for (size_t k = 0; k < n; ++k) {
@@ -354,6 +359,7 @@ private:
     const std::string &path_;
     const System &sys_;
     DataFile *d_ = nullptr;
+    size_t text_size_ = 0;
 };
 
 } // namespace
@@ -451,7 +457,7 @@ void write_lammps_dump(const System &sys, const std::string &path, bool append) 
     const Particles &p = sys.particles();
     out.print("ITEM: TIMESTEP\n%lld\nITEM: NUMBER OF ATOMS\n%zu\nITEM: BOX BOUNDS", static_cast<long long>(sys.current_step()),
               p.size());
-    for (int a = 0; a < 3; ++a) out.print(box.periodic[a] ? " pp" : " ff");
+    for (int a = 0; a < 3; ++a) out.print("%s", box.periodic[a] ? " pp" : " ff");
     out.print("\n");
     for (int a = 0; a < 3; ++a) out.print("%.17g %.17g\n", box.lo[a], box.hi[a]);
     out.print("ITEM: ATOMS id type radius x y z vx vy vz omegax omegay omegaz fx fy fz\n");
