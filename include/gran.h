@@ -552,6 +552,86 @@ GRAN_API size_t gran_neighbor_count(const gran_system *sys);
 /** @} */
 
 /* ------------------------------------------------------------------------------------ */
+/** @name Checkpoints
+ * A checkpoint holds everything that affects the system's future: particles with their
+ * ids, types, frozen flags and last forces; all parameters; walls with their motion; the
+ * shear history of every contact with particles and walls; the neighbor list as it
+ * stands; external forces; contact tracking with its energy budget; the step count and
+ * the time. A system loaded from it continues bit for bit as the saved one would have.
+ * Only the post-force callback is not saved: install it again after loading.
+ *
+ * The format is binary, with a format version, the writer's byte order and a checksum;
+ * it is read on machines of the same byte order. Loading a corrupt, truncated,
+ * wrong-version or wrong-byte-order checkpoint fails with ::GRAN_ERR_FORMAT and a message
+ * saying which. */
+/** @{ */
+
+/**
+ * @brief Save a checkpoint to a file, atomically.
+ *
+ * The checkpoint is written to a temporary file next to @p path, flushed to disk, and
+ * renamed over @p path: a reader, or a crash in the middle, sees the old file or the new
+ * one, never a mix. On failure nothing is left behind.
+ * @param[in] sys  The system.
+ * @param[in] path File to write.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL handle or path.
+ * @retval GRAN_ERR_STATE   Called from the post-force callback (the step is half done).
+ * @retval GRAN_ERR_IO      The file could not be written (the message has the reason).
+ * @retval GRAN_ERR_NOMEM   Allocation failed.
+ */
+GRAN_API gran_status gran_save(const gran_system *sys, const char *path);
+
+/**
+ * @brief Create a system from a checkpoint file.
+ *
+ * As with SQLite's open, @p out receives a system even when loading fails (unless memory
+ * runs out): an empty one whose gran_last_error() says what was wrong. Destroy it with
+ * gran_destroy() either way.
+ * @param[in]  path File to read.
+ * @param[out] out  Receives the new system, or NULL if not even an empty one could be made.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL @p path or @p out.
+ * @retval GRAN_ERR_IO      The file could not be read.
+ * @retval GRAN_ERR_FORMAT  Not a checkpoint, or corrupt, truncated, of another format
+ *                          version or another byte order.
+ * @retval GRAN_ERR_NOMEM   Allocation failed.
+ */
+GRAN_API gran_status gran_load(const char *path, gran_system **out);
+
+/**
+ * @brief Save a checkpoint into a caller's buffer, for codes that keep their own.
+ *
+ * With @p buffer NULL and @p capacity 0, only @p size is set: the bytes needed.
+ * @param[in]  sys      The system.
+ * @param[out] buffer   Receives the checkpoint, or NULL.
+ * @param[in]  capacity Capacity of @p buffer in bytes.
+ * @param[out] size     Receives the checkpoint's size in bytes (also on ::GRAN_ERR_RANGE).
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL handle or @p size, or NULL @p buffer with capacity > 0.
+ * @retval GRAN_ERR_RANGE   @p capacity is smaller than the checkpoint.
+ * @retval GRAN_ERR_STATE   Called from the post-force callback.
+ * @retval GRAN_ERR_NOMEM   Allocation failed.
+ */
+GRAN_API gran_status gran_save_buffer(const gran_system *sys, void *buffer, size_t capacity,
+                                      size_t *size);
+
+/**
+ * @brief Create a system from a checkpoint in memory; as gran_load() otherwise. The
+ *        buffer is only read, and may be freed after the call.
+ * @param[in]  buffer The checkpoint.
+ * @param[in]  size   Its size in bytes.
+ * @param[out] out    Receives the new system (see gran_load()).
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL @p out, or NULL @p buffer with @p size > 0.
+ * @retval GRAN_ERR_FORMAT  Not a valid checkpoint (the message says why).
+ * @retval GRAN_ERR_NOMEM   Allocation failed.
+ */
+GRAN_API gran_status gran_load_buffer(const void *buffer, size_t size, gran_system **out);
+
+/** @} */
+
+/* ------------------------------------------------------------------------------------ */
 /** @name Walls
  * Granular walls, as LAMMPS `fix wall/gran`: the particle-particle contact law with the
  * wall as a body of infinite mass and infinite radius. The effective mass of a

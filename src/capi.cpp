@@ -8,6 +8,7 @@
 #include <utility>
 #include <vector>
 
+#include "checkpoint.hpp"
 #include "error.hpp"
 #include "gran.h"
 #include "system.hpp"
@@ -197,6 +198,18 @@ gran_status copy_out(const gran_system *sys, T *out, size_t n,
         const gran::Particles &p = sys->sys.particles();
         const std::vector<T> &src = p.*field;
         p.gather(src, src.size() / std::max<size_t>(p.size(), 1), out);
+    });
+}
+
+// A fresh system into *out, then the checkpoint read into it; on failure the system
+// stays empty and holds the message (SQLite's convention for open).
+template <class Read> gran_status load_into(gran_system **out, Read &&read) {
+    if (!out) return GRAN_ERR_INVALID;
+    if (gran_create(out) != GRAN_OK) return GRAN_ERR_NOMEM;
+    gran_system *sys = *out;
+    return guarded(sys, [&] {
+        std::unique_ptr<gran::System> loaded = read();
+        std::swap(sys->sys, *loaded);
     });
 }
 
@@ -843,6 +856,56 @@ gran_status gran_get_stress(const gran_system *sys, double s[6]) {
     return guarded(sys, [&] {
         need(s, "s");
         sys->sys.stress(s);
+    });
+}
+
+// ---- checkpoints -----------------------------------------------------------------------------
+
+gran_status gran_save(const gran_system *sys, const char *path) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        sys->sys.require_mutable(); // mid-step state is no checkpoint
+        need(path, "path");
+        gran::write_atomically(path, gran::save_checkpoint(sys->sys));
+    });
+}
+
+gran_status gran_save_buffer(const gran_system *sys, void *buffer, size_t capacity, size_t *size) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        sys->sys.require_mutable();
+        need(size, "size");
+        const std::string bytes = gran::save_checkpoint(sys->sys);
+        *size = bytes.size();
+        if (!buffer && capacity == 0) return;
+        need(buffer, "buffer");
+        if (capacity < bytes.size())
+            fail(GRAN_ERR_RANGE, "capacity = " + std::to_string(capacity) + " but the checkpoint takes " +
+                                     std::to_string(bytes.size()) + " bytes; pass a buffer of *size bytes");
+        std::memcpy(buffer, bytes.data(), bytes.size());
+    });
+}
+
+
+gran_status gran_load(const char *path, gran_system **out) {
+    if (!path) {
+        if (out) *out = nullptr;
+        return GRAN_ERR_INVALID;
+    }
+    return load_into(out, [&] {
+        const std::string bytes = gran::read_file(path);
+        return gran::load_checkpoint(reinterpret_cast<const unsigned char *>(bytes.data()), bytes.size());
+    });
+}
+
+gran_status gran_load_buffer(const void *buffer, size_t size, gran_system **out) {
+    if (!buffer && size > 0) {
+        if (out) *out = nullptr;
+        return GRAN_ERR_INVALID;
+    }
+    return load_into(out, [&] {
+        static const unsigned char nothing = 0;
+        return gran::load_checkpoint(buffer ? static_cast<const unsigned char *>(buffer) : &nothing, size);
     });
 }
 

@@ -88,8 +88,24 @@ public:
             }
         return false;
     }
+    // Whether the list could belong to n particles (for restored checkpoints).
+    bool consistent(size_t n) const {
+        if (row_start_.empty()) return entry_.empty() && history_.empty() && history_set_.empty();
+        if (row_start_.size() != n + 1 || row_start_.front() != 0 || row_start_.back() != entry_.size())
+            return false;
+        for (size_t i = 0; i < n; ++i)
+            if (row_start_[i] > row_start_[i + 1]) return false;
+        for (const uint32_t e : entry_)
+            if (partner(e) >= n || shift_code(e) >= 27) return false;
+        if (!history_.empty() && (history_.size() != 3 * entry_.size() || history_set_.size() != entry_.size()))
+            return false;
+        return xhold_.empty() || xhold_.size() == 3 * n;
+    }
     // Image shift vectors (3 doubles per code) for the box of the last build.
     const double *shift(uint32_t code) const { return shift_[code]; }
+
+    // checkpoint.cpp saves and restores everything, private state included
+    template <class Archive> friend void transfer(Archive &, NeighborList &);
 
 private:
     // History of a touching pair set aside across a rebuild: lo < hi are the

@@ -636,4 +636,74 @@ void System::stress(double s[6]) const {
     }
 }
 
+// ---- checkpoints -------------------------------------------------------------------------
+
+namespace {
+
+[[noreturn]] void corrupt(const std::string &what) {
+    fail(GRAN_ERR_FORMAT, "the checkpoint is corrupt: " + what);
+}
+
+bool finite_all(const std::vector<double> &v) {
+    return std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); });
+}
+
+bool valid_law(const ContactLaw &law) {
+    const int model = static_cast<int>(law.model);
+    return model >= GRAN_HOOKE && model <= GRAN_HERTZIAN && (law.dampflag == 0 || law.dampflag == 1);
+}
+
+} // namespace
+
+void System::validate_restored() {
+    const size_t n = p_.size();
+    const auto sized = [&](size_t size, size_t per, const char *what) {
+        if (size != per * n) corrupt(std::string(what) + " do not match the particle count");
+    };
+    for (const std::vector<double> *v : {&p_.x, &p_.v, &p_.omega, &p_.force, &p_.torque})
+        sized(v->size(), 3, "vectors");
+    sized(p_.mass.size(), 1, "masses");
+    sized(p_.id.size(), 1, "ids");
+    sized(p_.image.size(), 3, "images");
+    sized(p_.type.size(), 1, "types");
+    sized(p_.frozen.size(), 1, "frozen flags");
+    if (!p_.external.empty()) sized(p_.external.size(), 6, "external forces");
+    if (p_.walls != walls_.size()) corrupt("the wall count does not match the walls");
+    sized(p_.wall_shear.size(), 3 * p_.walls, "wall histories");
+    for (const std::vector<double> *v : {&p_.x, &p_.v, &p_.omega, &p_.force, &p_.torque, &p_.external,
+                                         &p_.wall_shear})
+        if (!finite_all(*v)) corrupt("a particle value is not finite");
+    for (size_t i = 0; i < n; ++i)
+        if (!(p_.radius[i] > 0.0) || !(p_.mass[i] > 0.0) || !std::isfinite(p_.radius[i]) ||
+            !std::isfinite(p_.mass[i]) || p_.frozen[i] > 1)
+            corrupt("particle " + std::to_string(i) + " has an impossible radius, mass or flag");
+    size_t live = 0;
+    for (size_t id = 0; id < p_.slot.size(); ++id) {
+        const uint32_t i = p_.slot[id];
+        if (i == Particles::kNoSlot) continue;
+        if (i >= n || p_.id[i] != static_cast<int64_t>(id)) corrupt("the id map is inconsistent");
+        ++live;
+    }
+    if (live != n || n > NeighborList::kMaxParticles) corrupt("the id map is inconsistent");
+    for (int a = 0; a < 3; ++a)
+        if (box_.defined && !(box_.hi[a] > box_.lo[a] && std::isfinite(box_.length(a))))
+            corrupt("the box is empty or not finite");
+    if (!valid_law(law_) || !(dt_ >= 0.0) || !(skin_ > 0.0) || !std::isfinite(time_) || step_ < 0)
+        corrupt("a parameter is out of its domain");
+    for (const Wall &w : walls_)
+        if (w.axis < 0 || w.axis > 2 || (w.side != 1 && w.side != -1) || w.wiggle_axis < 0 ||
+            w.wiggle_axis > 2 || w.shear_axis < -1 || w.shear_axis > 2 || !(w.period > 0.0) ||
+            (w.shape != Wall::Shape::plane && w.shape != Wall::Shape::cylinder) ||
+            (w.own_law && !valid_law(w.law)))
+            corrupt("a wall is out of its domain");
+    if (!neighbors_.consistent(n)) corrupt("the neighbor list does not fit the particles");
+    const Channels &c = tracker_.channels();
+    for (const std::vector<double> *v :
+         {&c.f_damp_n, &c.f_damp_t, &c.t_damp_t, &c.f_spring, &c.t_spring, &c.f_ext, &c.t_ext})
+        if (!v->empty()) sized(v->size(), 3, "energy channels");
+    if (tracking_ && tracker_.evaluated() && c.f_damp_n.size() != 3 * n)
+        corrupt("the energy channels do not match the particle count");
+    if (dt_ > 0.0) verlet_.prepare(p_, dt_);
+}
+
 } // namespace gran

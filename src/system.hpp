@@ -65,6 +65,9 @@ public:
     void add_forces(const double *f, const double *torque);
     // Throws GRAN_ERR_STATE from inside the post-force callback.
     void require_mutable() const;
+    // After a checkpoint is read into this System: throws GRAN_ERR_FORMAT unless the
+    // state is one a System can be in, then prepares what is derived from it.
+    void validate_restored();
     // Throws GRAN_ERR_STATE outside it.
     void require_in_callback() const;
 
@@ -93,6 +96,9 @@ public:
     double current_time() const { return time_; }
     size_t contact_count() const { return contacts_; }
     size_t neighbor_count() const { return neighbors_.size(); }
+
+    // checkpoint.cpp saves and restores everything, private state included
+    template <class Archive> friend void transfer(Archive &, System &);
 
 private:
     void require_ready() const;

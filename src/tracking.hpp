@@ -71,6 +71,9 @@ public:
     // Undo a refused evaluation: everything goes back to what was.
     void swap(Tracker &other) noexcept;
 
+    // checkpoint.cpp saves and restores everything, private state included
+    template <class Archive> friend void transfer(Archive &, Tracker &);
+
 private:
     gran_contact &record(const Particles &p, size_t i, int64_t j, int32_t kind, const double del[3],
                          double r, double radsum, const double fij[3], const double *shear,
@@ -102,6 +105,9 @@ public:
     void stepped(const Particles &p, const Box &box, const double g[3], const Tracker &t);
     void report(const Particles &p, const Box &box, const double g[3], const Tracker &t,
                 gran_energy &e) const;
+
+    // checkpoint.cpp saves and restores everything, private state included
+    template <class Archive> friend void transfer(Archive &, EnergyLedger &);
 
 private:
     static double kinetic(const Particles &p, double &rotational);

@@ -1,0 +1,313 @@
+#include "checkpoint.hpp"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <fcntl.h>
+#include <type_traits>
+#include <unistd.h>
+#include <vector>
+
+#include "error.hpp"
+#include "system.hpp"
+
+namespace gran {
+
+namespace {
+
+constexpr char kMagic[8] = {'G', 'R', 'A', 'N', 'S', 'A', 'V', 'E'};
+constexpr uint32_t kByteOrder = 0x01020304;
+constexpr uint32_t kFormat = 1;
+constexpr size_t kHeader = sizeof kMagic + 4 + 4 + 8;
+
+uint64_t fnv1a(const unsigned char *bytes, size_t n) {
+    uint64_t h = 1469598103934665603ULL;
+    for (size_t k = 0; k < n; ++k) h = (h ^ bytes[k]) * 1099511628211ULL;
+    return h;
+}
+
+// Appends values, as they are in memory.
+class Writer {
+public:
+    std::string bytes;
+    template <class T> void operator()(const T &value, const char *) {
+        static_assert(std::is_trivially_copyable<T>::value, "plain values only");
+        bytes.append(reinterpret_cast<const char *>(&value), sizeof value);
+    }
+    template <class T> void operator()(const std::vector<T> &values, const char *name) {
+        (*this)(static_cast<uint64_t>(values.size()), name);
+        if (!values.empty())
+            bytes.append(reinterpret_cast<const char *>(values.data()), values.size() * sizeof(T));
+    }
+    void operator()(const bool &flag, const char *name) { (*this)(static_cast<uint8_t>(flag), name); }
+};
+
+// Reads them back, refusing to read past the end or to allocate more than is there.
+class Reader {
+public:
+    Reader(const unsigned char *at, const unsigned char *end) : at_(at), end_(end) {}
+    template <class T> void operator()(T &value, const char *name) {
+        static_assert(std::is_trivially_copyable<T>::value, "plain values only");
+        take(&value, sizeof value, name);
+    }
+    template <class T> void operator()(std::vector<T> &values, const char *name) {
+        uint64_t n;
+        (*this)(n, name);
+        if (n > static_cast<uint64_t>(end_ - at_) / sizeof(T))
+            fail(GRAN_ERR_FORMAT, std::string("the checkpoint is corrupt: ") + name + " claims " +
+                                      std::to_string(n) + " values, more than the file holds");
+        values.resize(static_cast<size_t>(n));
+        if (n) take(values.data(), values.size() * sizeof(T), name);
+    }
+    void operator()(bool &flag, const char *name) {
+        uint8_t byte;
+        (*this)(byte, name);
+        if (byte > 1) fail(GRAN_ERR_FORMAT, std::string("the checkpoint is corrupt: ") + name + " is not 0 or 1");
+        flag = byte != 0;
+    }
+    bool done() const { return at_ == end_; }
+
+private:
+    void take(void *out, size_t n, const char *name) {
+        if (n > static_cast<size_t>(end_ - at_))
+            fail(GRAN_ERR_FORMAT, std::string("the checkpoint is truncated: it ends inside ") + name);
+        std::memcpy(out, at_, n);
+        at_ += n;
+    }
+    const unsigned char *at_, *end_;
+};
+
+} // namespace
+
+// One function per type serves both directions: the Writer reads the fields, the
+// Reader fills them. (Saving passes a const System through const_cast; the Writer
+// never changes what it is given.)
+template <class A> void transfer(A &a, ContactLaw &law) {
+    a(law.model, "model");
+    a(law.kn, "kn");
+    a(law.gamma_n, "gamma_n");
+    a(law.xmu, "xmu");
+    a(law.dampflag, "dampflag");
+    a(law.limit_damping, "limit_damping");
+    a(law.tangential_override, "tangential override");
+    a(law.kt_override, "kt");
+    a(law.gamma_t_override, "gamma_t");
+    a(law.defined, "pair style set");
+}
+
+template <class A> void transfer(A &a, Box &box) {
+    for (int k = 0; k < 3; ++k) {
+        a(box.lo[k], "box lo");
+        a(box.hi[k], "box hi");
+        a(box.periodic[k], "periodic flag");
+    }
+    a(box.defined, "box set");
+}
+
+template <class A> void transfer(A &a, Particles &p) {
+    a(p.x, "positions");
+    a(p.v, "velocities");
+    a(p.omega, "angular velocities");
+    a(p.force, "forces");
+    a(p.torque, "torques");
+    a(p.radius, "radii");
+    a(p.mass, "masses");
+    a(p.id, "ids");
+    a(p.image, "images");
+    a(p.type, "types");
+    a(p.frozen, "frozen flags");
+    a(p.external, "external forces");
+    a(p.wall_shear, "wall shear history");
+    uint64_t walls = p.walls;
+    a(walls, "wall count");
+    p.walls = static_cast<size_t>(walls);
+    a(p.slot, "id map");
+}
+
+template <class A> void transfer(A &a, Wall &w) {
+    a(w.shape, "wall shape");
+    a(w.axis, "wall axis");
+    a(w.position, "wall position");
+    a(w.side, "wall side");
+    a(w.center[0], "wall center");
+    a(w.center[1], "wall center");
+    a(w.radius, "wall radius");
+    a(w.own_law, "wall law flag");
+    transfer(a, w.law);
+    a(w.wiggle_axis, "wiggle axis");
+    a(w.amplitude, "wiggle amplitude");
+    a(w.period, "wiggle period");
+    a(w.wiggle_start, "wiggle start");
+    for (double &o : w.offset) a(o, "wall offset");
+    a(w.shear_axis, "shear axis");
+    a(w.shear_speed, "shear speed");
+    for (double &f : w.force) a(f, "wall force");
+}
+
+template <class A> void transfer(A &a, NeighborList &list) {
+    a(list.row_start_, "neighbor rows");
+    a(list.entry_, "neighbor entries");
+    a(list.history_, "shear history");
+    a(list.history_set_, "shear history flags");
+    a(list.xhold_, "positions at the last build");
+    a(list.carried_, "carried history");
+    for (auto &shift : list.shift_)
+        for (double &s : shift) a(s, "image shifts");
+}
+
+template <class A> void transfer(A &a, Tracker &t) {
+    a(t.records_, "contact records");
+    Channels &c = t.channels_;
+    for (std::vector<double> *v : {&c.f_damp_n, &c.f_damp_t, &c.t_damp_t, &c.f_spring, &c.t_spring,
+                                   &c.f_ext, &c.t_ext})
+        a(*v, "force parts");
+    a(t.sums_, "contact sums");
+    a(t.evaluated_, "tracking evaluated");
+}
+
+template <class A> void transfer(A &a, EnergyLedger &e) {
+    a(e.started_, "budget started");
+    for (double *v : {&e.initial_, &e.injected_, &e.potential_start_, &e.mechanical_end_, &e.damp_n_,
+                      &e.damp_t_, &e.slide_, &e.numerical_, &e.walls_, &e.external_, &e.elastic_last_})
+        a(*v, "energy budget");
+    a(e.stepped_, "budget stepped");
+}
+
+template <class A> void transfer(A &a, System &s) {
+    transfer(a, s.box_);
+    transfer(a, s.law_);
+    a(s.dt_, "timestep");
+    a(s.skin_, "skin");
+    for (double &g : s.gravity_) a(g, "gravity");
+    a(s.step_, "step");
+    a(s.time_, "time");
+    uint64_t contacts = s.contacts_, wall_contacts = s.wall_contacts_;
+    a(contacts, "contact count");
+    a(wall_contacts, "wall contact count");
+    s.contacts_ = static_cast<size_t>(contacts);
+    s.wall_contacts_ = static_cast<size_t>(wall_contacts);
+    a(s.needs_setup_, "setup flag");
+    transfer(a, s.p_);
+    uint64_t walls = s.walls_.size();
+    a(walls, "walls");
+    if (walls > 1000000) fail(GRAN_ERR_FORMAT, "the checkpoint is corrupt: it claims " + std::to_string(walls) + " walls");
+    s.walls_.resize(static_cast<size_t>(walls));
+    for (Wall &w : s.walls_) transfer(a, w);
+    transfer(a, s.neighbors_);
+    a(s.pending_history_, "pending history");
+    a(s.tracking_, "tracking flag");
+    transfer(a, s.tracker_);
+    transfer(a, s.ledger_);
+}
+
+std::string save_checkpoint(const System &sys) {
+    Writer payload;
+    transfer(payload, const_cast<System &>(sys));
+    Writer out;
+    out.bytes.append(kMagic, sizeof kMagic);
+    out(kByteOrder, "");
+    out(kFormat, "");
+    out(static_cast<uint64_t>(payload.bytes.size()), "");
+    out.bytes += payload.bytes;
+    out(fnv1a(reinterpret_cast<const unsigned char *>(payload.bytes.data()), payload.bytes.size()), "");
+    return out.bytes;
+}
+
+std::unique_ptr<System> load_checkpoint(const unsigned char *bytes, size_t size) {
+    if (size < kHeader || std::memcmp(bytes, kMagic, sizeof kMagic) != 0)
+        fail(GRAN_ERR_FORMAT, "not a libgran checkpoint (it does not start with GRANSAVE)");
+    Reader header(bytes + sizeof kMagic, bytes + kHeader);
+    uint32_t order, format;
+    uint64_t length;
+    header(order, "byte order");
+    header(format, "format version");
+    header(length, "payload size");
+    if (order == 0x04030201)
+        fail(GRAN_ERR_FORMAT, "the checkpoint was written on a machine of the other byte order; "
+                              "load it where it was written");
+    if (order != kByteOrder) fail(GRAN_ERR_FORMAT, "the checkpoint's header is corrupt");
+    if (format != kFormat)
+        fail(GRAN_ERR_FORMAT, "the checkpoint has format version " + std::to_string(format) +
+                                  "; this libgran reads version " + std::to_string(kFormat));
+    const size_t present = size >= kHeader + 8 ? size - kHeader - 8 : 0;
+    if (size < kHeader + 8 || length != present)
+        fail(GRAN_ERR_FORMAT, "the checkpoint is truncated or has bytes appended: its header "
+                              "promises " + std::to_string(length) + " bytes of state, and " +
+                                  std::to_string(present) + " are there");
+    const unsigned char *payload = bytes + kHeader;
+    uint64_t checksum;
+    std::memcpy(&checksum, payload + length, sizeof checksum);
+    if (checksum != fnv1a(payload, static_cast<size_t>(length)))
+        fail(GRAN_ERR_FORMAT, "the checkpoint is corrupt: its checksum does not match");
+    auto sys = std::make_unique<System>();
+    Reader reader(payload, payload + length);
+    transfer(reader, *sys);
+    if (!reader.done()) fail(GRAN_ERR_FORMAT, "the checkpoint is corrupt: bytes are left over");
+    sys->validate_restored();
+    return sys;
+}
+
+namespace {
+
+[[noreturn]] void io_error(const std::string &what, const std::string &path) {
+    fail(GRAN_ERR_IO, what + " " + path + ": " + std::strerror(errno));
+}
+
+} // namespace
+
+void write_atomically(const std::string &path, const std::string &bytes) {
+    const std::string temporary = path + ".tmp." + std::to_string(static_cast<long>(getpid()));
+    const int fd = ::open(temporary.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (fd < 0) io_error("cannot create", temporary);
+    size_t written = 0;
+    while (written < bytes.size()) {
+        const ssize_t n = ::write(fd, bytes.data() + written, bytes.size() - written);
+        if (n < 0 && errno == EINTR) continue;
+        if (n <= 0) {
+            const int saved = errno;
+            ::close(fd);
+            ::unlink(temporary.c_str());
+            errno = saved;
+            io_error("cannot write", temporary);
+        }
+        written += static_cast<size_t>(n);
+    }
+    if (::fsync(fd) != 0 || ::close(fd) != 0) {
+        const int saved = errno;
+        ::unlink(temporary.c_str());
+        errno = saved;
+        io_error("cannot flush", temporary);
+    }
+    if (std::rename(temporary.c_str(), path.c_str()) != 0) {
+        const int saved = errno;
+        ::unlink(temporary.c_str());
+        errno = saved;
+        io_error("cannot rename the temporary file to", path);
+    }
+    // the rename itself reaches the disk with the directory
+    const size_t slash = path.find_last_of('/');
+    const std::string dir = slash == std::string::npos ? "." : slash == 0 ? "/" : path.substr(0, slash);
+    const int dfd = ::open(dir.c_str(), O_RDONLY | O_CLOEXEC);
+    if (dfd >= 0) {
+        ::fsync(dfd);
+        ::close(dfd);
+    }
+}
+
+std::string read_file(const std::string &path) {
+    FILE *f = std::fopen(path.c_str(), "rb");
+    if (!f) io_error("cannot open", path);
+    std::string bytes;
+    char buffer[1 << 16];
+    size_t n;
+    while ((n = std::fread(buffer, 1, sizeof buffer, f)) > 0) bytes.append(buffer, n);
+    const bool failed = std::ferror(f) != 0;
+    std::fclose(f);
+    if (failed) io_error("cannot read", path);
+    return bytes;
+}
+
+} // namespace gran
