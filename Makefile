@@ -2,6 +2,7 @@
 #   make            static and shared libraries in lib/
 #   make check      build and run every test
 #   make memcheck   the C tests under Valgrind (any error or leak fails)
+#   make sanitize   the C tests built with AddressSanitizer and UBSan (any report fails)
 #   make demo       pour a few thousand particles onto a rough bed
 #   make examples   the hopper and drum examples
 #   make bench      chute-flow benchmark
@@ -44,7 +45,7 @@ RPATH := -Wl,-rpath,$(CURDIR)/lib
 TESTS := $(patsubst tests/%.c,build/tests/%,$(wildcard tests/test_*.c))
 TEST_SUPPORT := tests/support.h
 
-.PHONY: all check memcheck demo examples bench docs install clean deps-test deps-docs header-check symbols-check \
+.PHONY: all check memcheck sanitize demo examples bench docs install clean deps-test deps-docs header-check symbols-check \
     python-check fortran-check cross-check install-python
 
 all: $(STATIC) $(SHARED)
@@ -120,6 +121,25 @@ memcheck: all $(TESTS) fortran-memcheck
 	  (cd build/tests && GRAN_TEST_QUICK=1 valgrind --error-exitcode=99 --leak-check=full \
 	    --show-leak-kinds=definite,indirect,possible --errors-for-leak-kinds=definite,indirect,possible \
 	    -q ./$$(basename $$t)) || status=1; done; exit $$status
+
+# Library and tests compiled together with AddressSanitizer and UndefinedBehaviorSanitizer;
+# the first report stops the test and fails the target.
+SANITIZE := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+SAN_OBJS := $(SRCS:src/%.cpp=build/sanitize/obj/%.o)
+SAN_TESTS := $(patsubst build/tests/%,build/sanitize/tests/%,$(TESTS))
+
+build/sanitize/obj/%.o: src/%.cpp $(wildcard src/*.hpp) include/gran.h
+	@mkdir -p $(dir $@)
+	$(CXX) -O1 -g $(SANITIZE) $(GRAN_CXXFLAGS) -c $< -o $@
+
+build/sanitize/tests/%: tests/%.c $(TEST_SUPPORT) include/gran.h $(SAN_OBJS) | deps-test
+	@mkdir -p $(dir $@)
+	$(CC) -O1 -g $(SANITIZE) $(TEST_CFLAGS) $< $(SAN_OBJS) -o $@ -lcmocka -lstdc++ -lm
+
+sanitize: $(SAN_TESTS)
+	@status=0; for t in $(SAN_TESTS); do echo "== sanitized $$t"; \
+	  (cd build/sanitize/tests && GRAN_TEST_QUICK=1 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
+	    UBSAN_OPTIONS=print_stacktrace=1 ./$$(basename $$t)) || status=1; done; exit $$status
 
 # ---- demo, bench ------------------------------------------------------------------
 build/examples/pour: examples/c/pour.c include/gran.h $(SHARED)

@@ -65,8 +65,7 @@ struct Particles {
     void add_wall() {
         std::vector<double> shear(3 * (walls + 1) * size(), 0.0);
         for (size_t i = 0; i < size(); ++i)
-            std::copy(&wall_shear[3 * walls * i], &wall_shear[3 * walls * (i + 1)],
-                      &shear[3 * (walls + 1) * i]);
+            std::copy_n(wall_shear.data() + 3 * walls * i, 3 * walls, shear.data() + 3 * (walls + 1) * i);
         wall_shear.swap(shear);
         ++walls;
     }

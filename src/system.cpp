@@ -167,7 +167,7 @@ void System::set_frozen(size_t i, bool frozen) {
         for (int k = 0; k < 3; ++k)
             p_.v[3 * i + k] = p_.omega[3 * i + k] = p_.force[3 * i + k] = p_.torque[3 * i + k] = 0.0;
         // frozen particles do not touch walls: their wall contacts end
-        std::fill_n(&p_.wall_shear[3 * p_.walls * i], 3 * p_.walls, 0.0);
+        std::fill_n(p_.wall_shear.data() + 3 * p_.walls * i, 3 * p_.walls, 0.0);
     }
     needs_setup_ = true;
 }
