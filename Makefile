@@ -3,6 +3,7 @@
 #   make check      build and run every test
 #   make memcheck   the C tests under Valgrind (any error or leak fails)
 #   make sanitize   the C tests built with AddressSanitizer and UBSan (any report fails)
+#   make tsan       systems stepped in parallel threads, under ThreadSanitizer
 #   make demo       pour a few thousand particles onto a rough bed
 #   make examples   the hopper and drum examples
 #   make bench      chute-flow benchmark
@@ -45,7 +46,7 @@ RPATH := -Wl,-rpath,$(CURDIR)/lib
 TESTS := $(patsubst tests/%.c,build/tests/%,$(wildcard tests/test_*.c))
 TEST_SUPPORT := tests/support.h
 
-.PHONY: all check memcheck sanitize demo examples bench docs install clean deps-test deps-docs header-check symbols-check \
+.PHONY: all check memcheck sanitize tsan demo examples bench docs install clean deps-test deps-docs header-check symbols-check \
     python-check fortran-check cross-check install-python
 
 all: $(STATIC) $(SHARED)
@@ -72,7 +73,7 @@ deps-test:
 
 build/tests/%: tests/%.c $(TEST_SUPPORT) include/gran.h $(SHARED) | deps-test
 	@mkdir -p $(dir $@)
-	$(CC) $(CFLAGS) $(TEST_CFLAGS) $< -o $@ -Llib -lgran $(RPATH) -lcmocka -lm
+	$(CC) $(CFLAGS) $(TEST_CFLAGS) -pthread $< -o $@ -Llib -lgran $(RPATH) -lcmocka -lm
 
 # The public header must compile as C99 -pedantic and as C++.
 header-check: include/gran.h
@@ -134,12 +135,26 @@ build/sanitize/obj/%.o: src/%.cpp $(wildcard src/*.hpp) include/gran.h
 
 build/sanitize/tests/%: tests/%.c $(TEST_SUPPORT) include/gran.h $(SAN_OBJS) | deps-test
 	@mkdir -p $(dir $@)
-	$(CC) -O1 -g $(SANITIZE) $(TEST_CFLAGS) $< $(SAN_OBJS) -o $@ -lcmocka -lstdc++ -lm
+	$(CC) -O1 -g $(SANITIZE) $(TEST_CFLAGS) -pthread $< $(SAN_OBJS) -o $@ -lcmocka -lstdc++ -lm
 
 sanitize: $(SAN_TESTS)
 	@status=0; for t in $(SAN_TESTS); do echo "== sanitized $$t"; \
 	  (cd build/sanitize/tests && GRAN_TEST_QUICK=1 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
 	    UBSAN_OPTIONS=print_stacktrace=1 ./$$(basename $$t)) || status=1; done; exit $$status
+
+# The threads suite with the library under ThreadSanitizer.
+TSAN_OBJS := $(SRCS:src/%.cpp=build/tsan/obj/%.o)
+
+build/tsan/obj/%.o: src/%.cpp $(wildcard src/*.hpp) include/gran.h
+	@mkdir -p $(dir $@)
+	$(CXX) -O1 -g -fsanitize=thread $(GRAN_CXXFLAGS) -c $< -o $@
+
+build/tsan/test_threads: tests/test_threads.c $(TEST_SUPPORT) include/gran.h $(TSAN_OBJS) | deps-test
+	@mkdir -p $(dir $@)
+	$(CC) -O1 -g -fsanitize=thread $(TEST_CFLAGS) -pthread $< $(TSAN_OBJS) -o $@ -lcmocka -lstdc++ -lm
+
+tsan: build/tsan/test_threads
+	TSAN_OPTIONS=halt_on_error=1:exitcode=66 ./build/tsan/test_threads
 
 # ---- demo, bench ------------------------------------------------------------------
 build/examples/pour: examples/c/pour.c include/gran.h $(SHARED)
