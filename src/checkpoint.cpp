@@ -118,6 +118,7 @@ template <class A> void transfer(A &a, Particles &p) {
     a(p.id, "ids");
     a(p.image, "images");
     a(p.type, "types");
+    a(p.external_id, "LAMMPS ids");
     a(p.frozen, "frozen flags");
     a(p.external, "external forces");
     a(p.wall_shear, "wall shear history");

@@ -679,6 +679,7 @@ void System::validate_restored() {
     sized(p_.id.size(), 1, "ids");
     sized(p_.image.size(), 3, "images");
     sized(p_.type.size(), 1, "types");
+    sized(p_.external_id.size(), 1, "LAMMPS ids");
     sized(p_.frozen.size(), 1, "frozen flags");
     if (!p_.external.empty()) sized(p_.external.size(), 6, "external forces");
     if (p_.walls != walls_.size()) corrupt("the wall count does not match the walls");

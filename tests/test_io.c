@@ -697,8 +697,8 @@ static void read_data_of_32000_particles(void **state) {
 /* ------------------------------------------------------------------------------------ */
 /* LAMMPS ids */
 
-/* The mapping survives the storage reordering of a step and a removal; particles added
- * otherwise have none (-1, and dump id = libgran id + 1). */
+/* The mapping survives the storage reordering of a step, a removal and a checkpoint;
+ * particles added otherwise have none (-1, and dump id = libgran id + 1). */
 static void lammps_ids_follow_the_particles(void **state) {
     fixture *f = *state;
     const size_t n = 200;
@@ -707,6 +707,8 @@ static void lammps_ids_follow_the_particles(void **state) {
     const double x[3] = {5.5, 5.5, 2.9}, radius = 0.1, density = 1.0;
     gran_system *sys = new_system(f, s.lo, s.hi, s.periodic);
     int64_t *lammps = scratch(f, n + 1, sizeof *lammps), found = -7, removed = 17, extra;
+    int64_t *restored = scratch(f, n, sizeof *restored);
+    gran_system *loaded;
     frame fr;
     size_t k;
     write_data(&s, path);
@@ -737,10 +739,19 @@ static void lammps_ids_follow_the_particles(void **state) {
     assert_status_msg(gran_find_lammps_id(sys, 0, &found), GRAN_ERR_RANGE, sys, "lammps_id");
     assert_int_equal(found, -7);
     assert_status_msg(gran_find_lammps_id(sys, s.id[0], NULL), GRAN_ERR_INVALID, sys, "id");
+    assert_int_equal(found, -7);
     assert_int_equal(gran_find_lammps_id(NULL, s.id[0], &found), GRAN_ERR_INVALID);
     assert_status_msg(gran_get_lammps_ids(sys, lammps, n - 1), GRAN_ERR_RANGE, sys, "out");
     assert_status_msg(gran_get_lammps_ids(sys, NULL, n), GRAN_ERR_INVALID, sys, "out");
     assert_int_equal(gran_get_lammps_ids(NULL, lammps, n), GRAN_ERR_INVALID);
+
+    /* a checkpoint keeps them */
+    assert_ok(gran_save(sys, in_dir(f, "ids.save")), sys);
+    assert_true(f->nsys < MAX_SYSTEMS);
+    assert_int_equal(gran_load(in_dir(f, "ids.save"), &f->sys[f->nsys]), GRAN_OK);
+    loaded = f->sys[f->nsys++];
+    assert_ok(gran_get_lammps_ids(loaded, restored, n), loaded);
+    assert_memory_equal(restored, lammps, n * sizeof *lammps);
 }
 
 /* ------------------------------------------------------------------------------------ */
