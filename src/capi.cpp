@@ -10,6 +10,7 @@
 
 #include "capi_util.hpp"
 #include "checkpoint.hpp"
+#include "io.hpp"
 #include "error.hpp"
 #include "gran.h"
 #include "system.hpp"

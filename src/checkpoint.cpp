@@ -1,14 +1,10 @@
 #include "checkpoint.hpp"
 
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
 #include <cstdint>
-#include <cstdio>
 #include <cstring>
-#include <fcntl.h>
 #include <type_traits>
-#include <unistd.h>
 #include <vector>
 
 #include "error.hpp"
@@ -249,66 +245,6 @@ std::unique_ptr<System> load_checkpoint(const unsigned char *bytes, size_t size)
     if (!reader.done()) fail(GRAN_ERR_FORMAT, "the checkpoint is corrupt: bytes are left over");
     sys->validate_restored();
     return sys;
-}
-
-namespace {
-
-[[noreturn]] void io_error(const std::string &what, const std::string &path) {
-    fail(GRAN_ERR_IO, what + " " + path + ": " + std::strerror(errno));
-}
-
-} // namespace
-
-void write_atomically(const std::string &path, const std::string &bytes) {
-    const std::string temporary = path + ".tmp." + std::to_string(static_cast<long>(getpid()));
-    const int fd = ::open(temporary.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-    if (fd < 0) io_error("cannot create", temporary);
-    size_t written = 0;
-    while (written < bytes.size()) {
-        const ssize_t n = ::write(fd, bytes.data() + written, bytes.size() - written);
-        if (n < 0 && errno == EINTR) continue;
-        if (n <= 0) {
-            const int saved = errno;
-            ::close(fd);
-            ::unlink(temporary.c_str());
-            errno = saved;
-            io_error("cannot write", temporary);
-        }
-        written += static_cast<size_t>(n);
-    }
-    if (::fsync(fd) != 0 || ::close(fd) != 0) {
-        const int saved = errno;
-        ::unlink(temporary.c_str());
-        errno = saved;
-        io_error("cannot flush", temporary);
-    }
-    if (std::rename(temporary.c_str(), path.c_str()) != 0) {
-        const int saved = errno;
-        ::unlink(temporary.c_str());
-        errno = saved;
-        io_error("cannot rename the temporary file to", path);
-    }
-    // the rename itself reaches the disk with the directory
-    const size_t slash = path.find_last_of('/');
-    const std::string dir = slash == std::string::npos ? "." : slash == 0 ? "/" : path.substr(0, slash);
-    const int dfd = ::open(dir.c_str(), O_RDONLY | O_CLOEXEC);
-    if (dfd >= 0) {
-        ::fsync(dfd);
-        ::close(dfd);
-    }
-}
-
-std::string read_file(const std::string &path) {
-    FILE *f = std::fopen(path.c_str(), "rb");
-    if (!f) io_error("cannot open", path);
-    std::string bytes;
-    char buffer[1 << 16];
-    size_t n;
-    while ((n = std::fread(buffer, 1, sizeof buffer, f)) > 0) bytes.append(buffer, n);
-    const bool failed = std::ferror(f) != 0;
-    std::fclose(f);
-    if (failed) io_error("cannot read", path);
-    return bytes;
 }
 
 } // namespace gran

@@ -18,10 +18,4 @@ std::string save_checkpoint(const System &sys);
 // A System from a checkpoint; throws GRAN_ERR_FORMAT saying what is wrong with it.
 std::unique_ptr<System> load_checkpoint(const unsigned char *bytes, size_t size);
 
-// Write bytes to path atomically: a temporary file in the same directory, flushed to
-// disk, then renamed over path. Throws GRAN_ERR_IO with the reason.
-void write_atomically(const std::string &path, const std::string &bytes);
-// The whole file; throws GRAN_ERR_IO.
-std::string read_file(const std::string &path);
-
 } // namespace gran

@@ -1,6 +1,7 @@
 // Files in and out: LAMMPS data files and dumps (lammps_io.cpp), VTK PolyData
-// (vtk.cpp), and the atomic file writer both use (atomic_file.cpp). Failures throw
-// gran::Error with GRAN_ERR_IO or GRAN_ERR_FORMAT and a message naming the path.
+// (vtk.cpp), and what they and checkpoints share (files.cpp): reading a whole file and
+// replacing one atomically. Failures throw gran::Error with GRAN_ERR_IO or
+// GRAN_ERR_FORMAT and a message naming the path.
 #pragma once
 
 #include <cstddef>
@@ -22,9 +23,15 @@ void write_vtk(const System &sys, const std::string &path);
 void write_vtk_walls(const System &sys, const std::string &path, const double lo[3],
                      const double hi[3]);
 
+// The whole file.
+std::string read_file(const std::string &path);
+// Replace path by a file holding bytes, through an AtomicFile.
+void write_atomically(const std::string &path, const std::string &bytes);
+
 // A file written in place of path, atomically: the text goes to a temporary file
-// beside it, which commit() flushes to disk and renames over path. Until then the
-// target is untouched; without commit() the destructor removes the temporary file.
+// beside it, which commit() flushes to disk and renames over path (then flushes the
+// directory, so that the rename is on disk too). Until then the target is untouched;
+// without commit() the destructor removes the temporary file.
 class AtomicFile {
 public:
     explicit AtomicFile(const std::string &path);
@@ -34,6 +41,7 @@ public:
 
     // Copy what path holds now (nothing if it does not exist), to append to it.
     void copy_target();
+    void write(const char *data, size_t size);
     // printf-style text.
     void print(const char *format, ...) __attribute__((format(printf, 2, 3)));
     void commit();

@@ -2,19 +2,14 @@
 // the whole file into plain arrays before it touches the system, so that a file with
 // an error anywhere adds nothing.
 #include <algorithm>
-#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <string>
 #include <string_view>
-#include <system_error>
 #include <unordered_map>
 #include <vector>
 
-#include <fcntl.h>
-#include <sys/stat.h>
-#include <unistd.h>
 
 #include "error.hpp"
 #include "io.hpp"
@@ -22,30 +17,6 @@
 namespace gran {
 
 namespace {
-
-std::string reason(int error) { return std::error_code(error, std::generic_category()).message(); }
-
-std::string read_file(const std::string &path) {
-    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0) fail(GRAN_ERR_IO, "cannot read '" + path + "': " + reason(errno));
-    struct stat st;
-    std::string text;
-    if (::fstat(fd, &st) == 0 && st.st_size > 0) text.reserve(static_cast<size_t>(st.st_size));
-    char chunk[1 << 16];
-    for (;;) {
-        const ssize_t got = ::read(fd, chunk, sizeof chunk);
-        if (got < 0 && errno == EINTR) continue;
-        if (got < 0) {
-            const int error = errno;
-            ::close(fd);
-            fail(GRAN_ERR_IO, "cannot read '" + path + "': " + reason(error));
-        }
-        if (got == 0) break;
-        text.append(chunk, static_cast<size_t>(got));
-    }
-    ::close(fd);
-    return text;
-}
 
 // One line of the file: its whitespace-separated fields, and the comment after '#'.
 struct Line {

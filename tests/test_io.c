@@ -905,18 +905,20 @@ static void writes_are_atomic(void **state) {
     assert_ok(gran_write_lammps_dump(sys, in_dir(f, "a.dump"), 1), sys);
     assert_ok(gran_write_vtk(sys, in_dir(f, "p.vtp")), sys);
     assert_ok(gran_write_vtk_walls(sys, in_dir(f, "w.vtp"), lo, hi), sys);
+    assert_ok(gran_save(sys, in_dir(f, "s.save")), sys); /* checkpoints write the same way */
     list_dir(f->dir, names, sizeof names);
-    assert_string_equal(names, "a.dump p.vtp w.vtp");
+    assert_string_equal(names, "a.dump p.vtp s.save w.vtp");
 
     assert_status_msg(gran_write_lammps_dump(sys, missing, 0), GRAN_ERR_IO, sys, missing);
     assert_status_msg(gran_write_lammps_dump(sys, missing, 1), GRAN_ERR_IO, sys, "No such file");
     assert_status_msg(gran_write_vtk(sys, missing_vtk), GRAN_ERR_IO, sys, missing_vtk);
     assert_status_msg(gran_write_vtk_walls(sys, missing_vtk, lo, hi), GRAN_ERR_IO, sys, missing_vtk);
+    assert_status_msg(gran_save(sys, missing), GRAN_ERR_IO, sys, missing);
     assert_int_equal(mkdir(blocked, 0700), 0); /* rename cannot replace a directory */
     assert_status_msg(gran_write_vtk(sys, blocked), GRAN_ERR_IO, sys, blocked);
     assert_status_msg(gran_write_vtk(sys, f->dir), GRAN_ERR_IO, sys, f->dir);
     list_dir(f->dir, names, sizeof names);
-    assert_string_equal(names, "a.dump blocked.vtp p.vtp w.vtp");
+    assert_string_equal(names, "a.dump blocked.vtp p.vtp s.save w.vtp");
     list_dir(blocked, names, sizeof names);
     assert_string_equal(names, "");
 }

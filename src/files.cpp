@@ -1,5 +1,6 @@
-// Atomic replacement of a file: write a temporary file in the same directory (so that
-// rename stays within one file system, where POSIX makes it atomic), fsync it, rename.
+// Reading a whole file, and replacing one atomically: write a temporary file in the
+// same directory (so that rename stays within one file system, where POSIX makes it
+// atomic), fsync it, rename it, fsync the directory.
 #include <cerrno>
 #include <cstdarg>
 #include <cstdio>
@@ -7,6 +8,7 @@
 #include <system_error>
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "error.hpp"
@@ -35,6 +37,34 @@ int write_all(int fd, const char *data, size_t size) {
 }
 
 } // namespace
+
+std::string read_file(const std::string &path) {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) fail(GRAN_ERR_IO, "cannot read '" + path + "': " + reason(errno));
+    struct stat st;
+    std::string text;
+    if (::fstat(fd, &st) == 0 && st.st_size > 0) text.reserve(static_cast<size_t>(st.st_size));
+    char chunk[1 << 16];
+    for (;;) {
+        const ssize_t got = ::read(fd, chunk, sizeof chunk);
+        if (got < 0 && errno == EINTR) continue;
+        if (got < 0) {
+            const int error = errno;
+            ::close(fd);
+            fail(GRAN_ERR_IO, "cannot read '" + path + "': " + reason(error));
+        }
+        if (got == 0) break;
+        text.append(chunk, static_cast<size_t>(got));
+    }
+    ::close(fd);
+    return text;
+}
+
+void write_atomically(const std::string &path, const std::string &bytes) {
+    AtomicFile out(path);
+    out.write(bytes.data(), bytes.size());
+    out.commit();
+}
 
 AtomicFile::AtomicFile(const std::string &path) : path_(path) {
     const size_t slash = path.rfind('/');
@@ -86,6 +116,15 @@ void AtomicFile::copy_target() {
     }
 }
 
+void AtomicFile::write(const char *data, size_t size) {
+    if (buffer_.size() + size > kChunk) flush();
+    if (size >= kChunk) { // straight through
+        if (const int error = write_all(fd_, data, size)) fail_io("writing the temporary file", error);
+        return;
+    }
+    buffer_.append(data, size);
+}
+
 void AtomicFile::print(const char *format, ...) {
     char line[1024];
     va_list args;
@@ -120,6 +159,15 @@ void AtomicFile::commit() {
     if (closed != 0) fail_io("closing the temporary file", errno);
     if (::rename(temp_.c_str(), path_.c_str()) != 0) fail_io("renaming the temporary file over it", errno);
     temp_.clear();
+    // the rename reaches the disk with the directory; the file is in place either way,
+    // so a directory that cannot be opened or flushed is no failure of the write
+    const size_t slash = path_.rfind('/');
+    const std::string dir = slash == std::string::npos ? "." : slash == 0 ? "/" : path_.substr(0, slash);
+    const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (dfd >= 0) {
+        ::fsync(dfd);
+        ::close(dfd);
+    }
 }
 
 } // namespace gran
