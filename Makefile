@@ -4,6 +4,7 @@
 #   make memcheck   the C tests under Valgrind (any error or leak fails)
 #   make sanitize   the C tests built with AddressSanitizer and UBSan (any report fails)
 #   make tsan       systems stepped in parallel threads, under ThreadSanitizer
+#   make fuzz       libFuzzer targets, FUZZ_SECONDS each (default 60), with ASan and UBSan
 #   make demo       pour a few thousand particles onto a rough bed
 #   make examples   the hopper and drum examples
 #   make bench      chute-flow benchmark
@@ -46,7 +47,7 @@ RPATH := -Wl,-rpath,$(CURDIR)/lib
 TESTS := $(patsubst tests/%.c,build/tests/%,$(wildcard tests/test_*.c))
 TEST_SUPPORT := tests/support.h
 
-.PHONY: all check memcheck sanitize tsan demo examples bench docs install clean deps-test deps-docs header-check symbols-check \
+.PHONY: all check memcheck sanitize tsan fuzz deps-fuzz demo examples bench docs install clean deps-test deps-docs header-check symbols-check \
     python-check fortran-check cross-check install-python
 
 all: $(STATIC) $(SHARED)
@@ -155,6 +156,32 @@ build/tsan/test_threads: tests/test_threads.c $(TEST_SUPPORT) include/gran.h $(T
 
 tsan: build/tsan/test_threads
 	TSAN_OPTIONS=halt_on_error=1:exitcode=66 ./build/tsan/test_threads
+
+# Fuzzing with clang's libFuzzer: the library instrumented for coverage and built with
+# ASan and UBSan; each target runs FUZZ_SECONDS from the committed seeds in fuzz/corpus/,
+# and any crash, leak, sanitizer report or timeout fails (the input is left in build/fuzz).
+FUZZ_SECONDS ?= 60
+FUZZ_CXX ?= clang++
+FUZZ_SAN := -fsanitize=address,undefined -fno-sanitize-recover=all
+FUZZ_OBJS := $(SRCS:src/%.cpp=build/fuzz/obj/%.o)
+FUZZ_TARGETS := $(patsubst fuzz/%.c,%,$(wildcard fuzz/*.c))
+
+deps-fuzz:
+	@sh tools/ensure-packages.sh clang libclang-rt-14-dev
+
+build/fuzz/obj/%.o: src/%.cpp $(wildcard src/*.hpp) include/gran.h | deps-fuzz
+	@mkdir -p $(dir $@)
+	$(FUZZ_CXX) -O1 -g -fsanitize=fuzzer-no-link $(FUZZ_SAN) $(GRAN_CXXFLAGS) -c $< -o $@
+
+build/fuzz/%: fuzz/%.c include/gran.h $(FUZZ_OBJS) | deps-fuzz
+	$(FUZZ_CXX) -O1 -g -fsanitize=fuzzer $(FUZZ_SAN) -Iinclude -x c $< -x none $(FUZZ_OBJS) -o $@ -lm
+
+fuzz: $(addprefix build/fuzz/,$(FUZZ_TARGETS))
+	@for t in $(FUZZ_TARGETS); do echo "== fuzz $$t, $(FUZZ_SECONDS) s"; mkdir -p build/fuzz/found-$$t; \
+	  (cd build/fuzz && ./$$t -max_total_time=$(FUZZ_SECONDS) -timeout=20 -rss_limit_mb=2048 \
+	    -print_final_stats=1 found-$$t ../../fuzz/corpus/$$t > $$t.log 2>&1); status=$$?; \
+	  grep -E '^(Done|stat::number_of_executed_units|stat::new_units_added)' build/fuzz/$$t.log; \
+	  if [ $$status -ne 0 ]; then tail -40 build/fuzz/$$t.log; exit 1; fi; done
 
 # ---- demo, bench ------------------------------------------------------------------
 build/examples/pour: examples/c/pour.c include/gran.h $(SHARED)

@@ -88,18 +88,20 @@ public:
             }
         return false;
     }
-    // Whether the list could belong to n particles (for restored checkpoints).
-    bool consistent(size_t n) const {
+    // Whether the list could belong to n particles (for restored checkpoints). A stale
+    // list, to be rebuilt before use, may have fewer rows: particles added since.
+    bool consistent(size_t n, bool stale) const {
         if (row_start_.empty()) return entry_.empty() && history_.empty() && history_set_.empty();
-        if (row_start_.size() != n + 1 || row_start_.front() != 0 || row_start_.back() != entry_.size())
+        const size_t rows = row_start_.size() - 1;
+        if ((stale ? rows > n : rows != n) || row_start_.front() != 0 || row_start_.back() != entry_.size())
             return false;
-        for (size_t i = 0; i < n; ++i)
+        for (size_t i = 0; i < rows; ++i)
             if (row_start_[i] > row_start_[i + 1]) return false;
         for (const uint32_t e : entry_)
-            if (partner(e) >= n || shift_code(e) >= 27) return false;
+            if (partner(e) >= rows || shift_code(e) >= 27) return false;
         if (!history_.empty() && (history_.size() != 3 * entry_.size() || history_set_.size() != entry_.size()))
             return false;
-        return xhold_.empty() || xhold_.size() == 3 * n;
+        return stale || xhold_.empty() || xhold_.size() == 3 * n;
     }
     // Image shift vectors (3 doubles per code) for the box of the last build.
     const double *shift(uint32_t code) const { return shift_[code]; }

@@ -29,11 +29,13 @@ struct Random {
 // ones), hashed into cells at least as wide as the largest contact distance, so that
 // each try looks at the 27 cells around it.
 class Occupancy {
+    static constexpr double kMaxCells = double(1L << 40);
+
 public:
     Occupancy(const Box &box, double width) : box_(box) {
         for (int a = 0; a < 3; ++a) {
             // on a periodic axis, a whole number of cells fits the period
-            cells_[a] = box.periodic[a] ? std::max(1L, static_cast<long>(box.length(a) / width)) : 0;
+            cells_[a] = box.periodic[a] ? static_cast<long>(std::clamp(std::floor(box.length(a) / width), 1.0, kMaxCells)) : 0;
             width_[a] = box.periodic[a] ? box.length(a) / static_cast<double>(cells_[a]) : width;
         }
     }
@@ -83,7 +85,8 @@ private:
     Cell cell(const double x[3]) const {
         Cell c;
         for (int a = 0; a < 3; ++a) {
-            c.v[a] = static_cast<long>(std::floor((x[a] - box_.lo[a]) / width_[a]));
+            // far-flung coordinates share the outermost cells: only the checks get longer
+            c.v[a] = static_cast<long>(std::clamp(std::floor((x[a] - box_.lo[a]) / width_[a]), -kMaxCells, kMaxCells));
             if (cells_[a]) c.v[a] = std::clamp(c.v[a], 0L, cells_[a] - 1);
         }
         return c;
