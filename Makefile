@@ -76,6 +76,12 @@ build/tests/%: tests/%.c $(TEST_SUPPORT) include/gran.h $(SHARED) | deps-test
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) $(TEST_CFLAGS) -pthread $< -o $@ -Llib -lgran $(RPATH) -lcmocka -lm
 
+# The out-of-memory suite links a replacement operator new that fails on demand.
+build/tests/test_nomem: tests/test_nomem.c tests/nomem_hook.cpp $(TEST_SUPPORT) include/gran.h $(SHARED) | deps-test
+	@mkdir -p $(dir $@)
+	$(CXX) $(CXXFLAGS) -c tests/nomem_hook.cpp -o build/tests/nomem_hook.o
+	$(CC) $(CFLAGS) $(TEST_CFLAGS) -pthread $< build/tests/nomem_hook.o -o $@ -Llib -lgran $(RPATH) -lcmocka -lstdc++ -lm
+
 # The public header must compile as C99 -pedantic and as C++.
 header-check: include/gran.h
 	@mkdir -p build
@@ -128,7 +134,8 @@ memcheck: all $(TESTS) fortran-memcheck
 # the first report stops the test and fails the target.
 SANITIZE := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 SAN_OBJS := $(SRCS:src/%.cpp=build/sanitize/obj/%.o)
-SAN_TESTS := $(patsubst build/tests/%,build/sanitize/tests/%,$(TESTS))
+# (not the out-of-memory suite: its allocator would stand in the sanitizers' way)
+SAN_TESTS := $(patsubst build/tests/%,build/sanitize/tests/%,$(filter-out build/tests/test_nomem,$(TESTS)))
 
 build/sanitize/obj/%.o: src/%.cpp $(wildcard src/*.hpp) include/gran.h
 	@mkdir -p $(dir $@)

@@ -1,0 +1,152 @@
+/* Out of memory, simulated: tests/nomem_hook.cpp replaces operator new so that the k-th
+ * allocation from now fails. Each operation is tried with k = 0, 1, 2, ... until it
+ * succeeds. Every failure must return GRAN_ERR_NOMEM (never abort or leak), leave the
+ * state as it was (bitwise, for the calls that promise all-or-nothing), and leave a system
+ * that then works: the successful attempt must give what a run without failures gives. */
+#include "support.h"
+
+void nomem_fail_after(long allocations);
+
+typedef gran_status (*operation)(gran_system *sys);
+
+enum { N = 400 };
+
+static gran_system *scene(void) {
+    static const double lo[3] = {0, 0, 0}, hi[3] = {10, 10, 10};
+    static const int periodic[3] = {1, 1, 0};
+    gran_system *sys = make_system(lo, hi, periodic, 1e-4, GRAN_HOOKE_HISTORY, 2e5, 50, 0.5, 1);
+    const double g[3] = {0, 0, -1}, v[3] = {0.2, 0.0, -1.0};
+    assert_ok(gran_set_gravity(sys, g), sys);
+    assert_ok(gran_add_wall_plane(sys, 2, 0.0, 1, NULL), sys);
+    assert_ok(gran_insert_random(sys, lo, hi, N, 0.4, 0.5, 1.0, v, 3, NULL, NULL), sys);
+    assert_ok(gran_track_contacts(sys, 1), sys);
+    assert_ok(gran_step(sys, 300), sys); /* contacts and history exist */
+    return sys;
+}
+
+static gran_status add_some(gran_system *sys) {
+    const double x[6] = {1, 1, 9, 3, 3, 9}, r[2] = {0.3, 0.3}, rho[2] = {1, 1};
+    return gran_add_particles(sys, 2, x, NULL, NULL, r, rho, NULL);
+}
+static gran_status insert_some(gran_system *sys) {
+    const double lo[3] = {0, 0, 7}, hi[3] = {10, 10, 10};
+    return gran_insert_random(sys, lo, hi, 40, 0.3, 0.4, 1.0, NULL, 9, NULL, NULL);
+}
+static gran_status remove_some(gran_system *sys) {
+    const int64_t ids[3] = {5, 17, 200};
+    return gran_remove_particles(sys, 3, ids);
+}
+static gran_status add_wall(gran_system *sys) { return gran_add_wall_cylinder(sys, 2, 5, 5, 6, NULL); }
+static gran_status set_history(gran_system *sys) {
+    const double s[3] = {1e-4, 0, 0};
+    return gran_set_contact_history(sys, 1, 2, s);
+}
+static gran_status hold_forces(gran_system *sys) {
+    static double f[3 * (N + 2)];
+    return gran_set_external(sys, f, NULL, gran_count(sys));
+}
+static gran_status checkpoint(gran_system *sys) {
+    size_t size = 0;
+    gran_status st = gran_save_buffer(sys, NULL, 0, &size);
+    if (st != GRAN_OK) return st;
+    void *buffer = malloc(size);
+    st = gran_save_buffer(sys, buffer, size, &size);
+    if (st == GRAN_OK) {
+        gran_system *loaded = NULL;
+        st = gran_load_buffer(buffer, size, &loaded);
+        gran_destroy(loaded);
+    }
+    free(buffer);
+    return st;
+}
+
+/* For the calls that promise all-or-nothing: each failure leaves the state bitwise. */
+static void all_or_nothing(const char *name, operation op) {
+    gran_system *sys = scene();
+    long failures = 0;
+    for (long k = 0;; ++k) {
+        snapshot before = take_snapshot(sys);
+        nomem_fail_after(k);
+        const gran_status st = op(sys);
+        nomem_fail_after(-1);
+        if (st == GRAN_OK) {
+            free_snapshot(&before);
+            break;
+        }
+        if (st != GRAN_ERR_NOMEM)
+            fail_msg("%s with allocation %ld failing returned %s: %s", name, k,
+                     gran_status_string(st), gran_last_error(sys));
+        assert_unchanged(sys, &before);
+        free_snapshot(&before);
+        ++failures;
+    }
+    /* the system still steps as a fresh twin that never ran out does */
+    gran_system *twin = scene();
+    assert_ok(op(twin), twin);
+    assert_ok(gran_step(sys, 200), sys);
+    assert_ok(gran_step(twin, 200), twin);
+    assert_systems_identical(sys, twin);
+    print_message("%-22s %ld allocation failures, each refused cleanly\n", name, failures);
+    assert_true(failures > 0); /* the call does allocate: the test reached it */
+    gran_destroy(sys);
+    gran_destroy(twin);
+}
+
+static void test_setters_all_or_nothing(void **state) {
+    (void)state;
+    all_or_nothing("gran_add_particles", add_some);
+    all_or_nothing("gran_insert_random", insert_some);
+    all_or_nothing("gran_remove_particles", remove_some);
+    all_or_nothing("gran_add_wall_cylinder", add_wall);
+    all_or_nothing("gran_set_contact_history", set_history);
+    all_or_nothing("gran_set_external", hold_forces);
+    all_or_nothing("save and load buffer", checkpoint);
+}
+
+/* gran_step may run out in its setup (then nothing changed) or mid-step while the
+ * neighbor list is rebuilt (then the steps before are kept, and the next call starts with
+ * a setup). Either way it returns GRAN_ERR_NOMEM and the system goes on stepping. */
+static void test_step_runs_out(void **state) {
+    (void)state;
+    long failures = 0;
+    for (long k = 0;; k += 1 + k / 4) {
+        gran_system *sys = scene();
+        assert_ok(gran_set_skin(sys, 0.05), sys); /* a setup, and rebuilds soon */
+        nomem_fail_after(k);
+        const gran_status st = gran_step(sys, 200);
+        nomem_fail_after(-1);
+        if (st == GRAN_OK) {
+            gran_destroy(sys);
+            break;
+        }
+        if (st != GRAN_ERR_NOMEM)
+            fail_msg("gran_step with allocation %ld failing returned %s: %s", k,
+                     gran_status_string(st), gran_last_error(sys));
+        ++failures;
+        gran_energy e;
+        assert_ok(gran_step(sys, 200), sys);
+        assert_ok(gran_get_energy_budget(sys, &e), sys);
+        assert_true(fabs(e.balance_error) <= 1e-6 * fmax(fabs(e.initial), fabs(e.gravitational)) + 1e-9);
+        gran_destroy(sys);
+    }
+    print_message("gran_step: %ld allocation failures, each survived\n", failures);
+    assert_true(failures > 0);
+}
+
+int main(void) {
+    /* Valgrind, for one, puts its own operator new in front of the library's calls */
+    gran_system *probe = NULL;
+    nomem_fail_after(0);
+    const gran_status st = gran_create(&probe);
+    nomem_fail_after(-1);
+    if (st == GRAN_OK) {
+        gran_destroy(probe);
+        printf("libgran's allocations do not reach the failing allocator (Valgrind?): skipped\n");
+        return 0;
+    }
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_setters_all_or_nothing),
+        cmocka_unit_test(test_step_runs_out),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
