@@ -8,6 +8,7 @@
 #   make demo       pour a few thousand particles onto a rough bed
 #   make examples   the hopper and drum examples
 #   make bench      chute-flow benchmark
+#   make soak       50 million particle-steps with a checkpoint and reload every 250 steps
 #   make docs       Doxygen HTML (warnings are errors)
 #   make install    PREFIX=/usr/local DESTDIR=  (C, and the Fortran module and library)
 #   make install-python                          (the Python package, into PYTHON_SITE)
@@ -47,7 +48,7 @@ RPATH := -Wl,-rpath,$(CURDIR)/lib
 TESTS := $(patsubst tests/%.c,build/tests/%,$(wildcard tests/test_*.c))
 TEST_SUPPORT := tests/support.h
 
-.PHONY: all check memcheck sanitize tsan fuzz deps-fuzz demo examples bench docs install clean deps-test deps-docs header-check symbols-check \
+.PHONY: all check memcheck sanitize tsan fuzz deps-fuzz soak demo examples bench docs install clean deps-test deps-docs header-check symbols-check \
     python-check fortran-check cross-check install-python
 
 all: $(STATIC) $(SHARED)
@@ -210,6 +211,13 @@ examples: build/examples/pour build/examples/hopper build/examples/drum
 build/bench/chute: bench/chute.c include/gran.h $(STATIC)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) $(ARCH) -std=c99 -Wall -Wextra -Iinclude $< -o $@ $(STATIC) $(LDLIBS_CXX)
+
+build/bench/soak: bench/soak.c include/gran.h $(STATIC)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) $(ARCH) -std=c99 -Wall -Wextra -Iinclude $< -o $@ $(STATIC) $(LDLIBS_CXX)
+
+soak: build/bench/soak
+	./build/bench/soak
 
 bench: build/bench/chute
 	./build/bench/chute
