@@ -8,6 +8,7 @@
 #   make demo       pour a few thousand particles onto a rough bed
 #   make examples   the hopper and drum examples
 #   make bench      chute-flow benchmark
+#   make soak       50 million particle-steps with a checkpoint and reload every 250 steps
 #   make docs       Doxygen HTML (warnings are errors)
 #   make install    PREFIX=/usr/local DESTDIR=  (C, and the Fortran module and library)
 #   make install-python                          (the Python package, into PYTHON_SITE)
@@ -47,7 +48,7 @@ RPATH := -Wl,-rpath,$(CURDIR)/lib
 TESTS := $(patsubst tests/%.c,build/tests/%,$(wildcard tests/test_*.c))
 TEST_SUPPORT := tests/support.h
 
-.PHONY: all check memcheck sanitize tsan fuzz deps-fuzz demo examples bench docs install clean deps-test deps-docs header-check symbols-check \
+.PHONY: all check memcheck sanitize tsan fuzz deps-fuzz soak demo examples bench docs install clean deps-test deps-docs header-check symbols-check \
     python-check fortran-check cross-check install-python
 
 all: $(STATIC) $(SHARED)
@@ -75,6 +76,12 @@ deps-test:
 build/tests/%: tests/%.c $(TEST_SUPPORT) include/gran.h $(SHARED) | deps-test
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) $(TEST_CFLAGS) -pthread $< -o $@ -Llib -lgran $(RPATH) -lcmocka -lm
+
+# The out-of-memory suite links a replacement operator new that fails on demand.
+build/tests/test_nomem: tests/test_nomem.c tests/nomem_hook.cpp $(TEST_SUPPORT) include/gran.h $(SHARED) | deps-test
+	@mkdir -p $(dir $@)
+	$(CXX) $(CXXFLAGS) -c tests/nomem_hook.cpp -o build/tests/nomem_hook.o
+	$(CC) $(CFLAGS) $(TEST_CFLAGS) -pthread $< build/tests/nomem_hook.o -o $@ -Llib -lgran $(RPATH) -lcmocka -lstdc++ -lm
 
 # The public header must compile as C99 -pedantic and as C++.
 header-check: include/gran.h
@@ -128,7 +135,8 @@ memcheck: all $(TESTS) fortran-memcheck
 # the first report stops the test and fails the target.
 SANITIZE := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 SAN_OBJS := $(SRCS:src/%.cpp=build/sanitize/obj/%.o)
-SAN_TESTS := $(patsubst build/tests/%,build/sanitize/tests/%,$(TESTS))
+# (not the out-of-memory suite: its allocator would stand in the sanitizers' way)
+SAN_TESTS := $(patsubst build/tests/%,build/sanitize/tests/%,$(filter-out build/tests/test_nomem,$(TESTS)))
 
 build/sanitize/obj/%.o: src/%.cpp $(wildcard src/*.hpp) include/gran.h
 	@mkdir -p $(dir $@)
@@ -203,6 +211,13 @@ examples: build/examples/pour build/examples/hopper build/examples/drum
 build/bench/chute: bench/chute.c include/gran.h $(STATIC)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) $(ARCH) -std=c99 -Wall -Wextra -Iinclude $< -o $@ $(STATIC) $(LDLIBS_CXX)
+
+build/bench/soak: bench/soak.c include/gran.h $(STATIC)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) $(ARCH) -std=c99 -Wall -Wextra -Iinclude $< -o $@ $(STATIC) $(LDLIBS_CXX)
+
+soak: build/bench/soak
+	./build/bench/soak
 
 bench: build/bench/chute
 	./build/bench/chute
