@@ -60,6 +60,17 @@ static gran_status checkpoint(gran_system *sys) {
     return st;
 }
 
+/* Two particles in a LAMMPS data file (in the working directory), with new ids. */
+static const char *const DATA = "nomem.data";
+static gran_status read_data(gran_system *sys) { return gran_read_lammps_data(sys, DATA, NULL); }
+static void write_data(void) {
+    FILE *out = fopen(DATA, "w");
+    assert_non_null(out);
+    fputs("nomem\n\n2 atoms\n0 10 xlo xhi\n0 10 ylo yhi\n0 10 zlo zhi\n\nAtoms\n\n"
+          "1 1 0.6 1 1 1 9\n2 1 0.6 1 3 3 9\n", out);
+    assert_int_equal(fclose(out), 0);
+}
+
 /* For the calls that promise all-or-nothing: each failure leaves the state bitwise. */
 static void all_or_nothing(const char *name, operation op) {
     gran_system *sys = scene();
@@ -101,6 +112,9 @@ static void test_setters_all_or_nothing(void **state) {
     all_or_nothing("gran_set_contact_history", set_history);
     all_or_nothing("gran_set_external", hold_forces);
     all_or_nothing("save and load buffer", checkpoint);
+    write_data();
+    all_or_nothing("gran_read_lammps_data", read_data);
+    remove(DATA);
 }
 
 /* gran_step may run out in its setup (then nothing changed) or mid-step while the
