@@ -217,8 +217,10 @@ std::string save_checkpoint(const System &sys) {
 }
 
 std::unique_ptr<System> load_checkpoint(const unsigned char *bytes, size_t size) {
-    if (size < kHeader || std::memcmp(bytes, kMagic, sizeof kMagic) != 0)
+    if (size < sizeof kMagic || std::memcmp(bytes, kMagic, sizeof kMagic) != 0)
         fail(GRAN_ERR_FORMAT, "not a libgran checkpoint (it does not start with GRANSAVE)");
+    if (size < kHeader)
+        fail(GRAN_ERR_FORMAT, "the checkpoint is truncated: it ends inside its header");
     Reader header(bytes + sizeof kMagic, bytes + kHeader);
     uint32_t order, format;
     uint64_t length;

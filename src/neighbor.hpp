@@ -88,9 +88,10 @@ public:
             }
         return false;
     }
-    // Whether the list could belong to n particles (for restored checkpoints). A stale
-    // list, to be rebuilt before use, may have fewer rows: particles added since.
-    bool consistent(size_t n, bool stale) const {
+    // Whether the list could belong to n particles and a pair style that keeps history
+    // or not (for restored checkpoints). A stale list, to be rebuilt before use, may
+    // have fewer rows (particles added since) and lack history (style changed since).
+    bool consistent(size_t n, bool stale, bool with_history) const {
         if (row_start_.empty()) return entry_.empty() && history_.empty() && history_set_.empty();
         const size_t rows = row_start_.size() - 1;
         if ((stale ? rows > n : rows != n) || row_start_.front() != 0 || row_start_.back() != entry_.size())
@@ -101,6 +102,7 @@ public:
             if (partner(e) >= rows || shift_code(e) >= 27) return false;
         if (!history_.empty() && (history_.size() != 3 * entry_.size() || history_set_.size() != entry_.size()))
             return false;
+        if (!stale && with_history && history_.empty() && !entry_.empty()) return false;
         return stale || xhold_.empty() || xhold_.size() == 3 * n;
     }
     // Image shift vectors (3 doubles per code) for the box of the last build.

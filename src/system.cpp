@@ -696,10 +696,12 @@ void System::validate_restored() {
             (w.shape != Wall::Shape::plane && w.shape != Wall::Shape::cylinder) ||
             (w.own_law && !valid_law(w.law)))
             corrupt("a wall is out of its domain");
-    if (!neighbors_.consistent(n, needs_setup_)) corrupt("the neighbor list does not fit the particles");
+    if (!neighbors_.consistent(n, needs_setup_, law_.has_history()))
+        corrupt("the neighbor list does not fit the particles or the pair style");
     // the force parts feed the next half kick, unless a setup evaluation comes first
     const Channels &c = tracker_.channels();
-    if (tracking_ && tracker_.evaluated() && !needs_setup_)
+    if (tracking_ && !needs_setup_ && !tracker_.evaluated()) corrupt("contact tracking has no evaluation");
+    if (tracking_ && !needs_setup_)
         for (const std::vector<double> *v :
              {&c.f_damp_n, &c.f_damp_t, &c.t_damp_t, &c.f_spring, &c.t_spring, &c.f_ext, &c.t_ext})
             sized(v->size(), 3, "energy channels");

@@ -117,6 +117,7 @@ module gran
     public :: gran_get_ids, gran_get_positions, gran_get_images, gran_get_velocities
     public :: gran_get_omegas, gran_get_forces, gran_get_torques, gran_get_radii
     public :: gran_get_masses, gran_get_energy, gran_contact_count, gran_neighbor_count
+    public :: gran_save, gran_load, gran_save_buffer, gran_load_buffer
     public :: gran_add_wall_plane, gran_add_wall_cylinder, gran_wall_count
     public :: gran_set_wall_pair_style, gran_set_wall_pair_style_name, gran_set_wall_tangential
     public :: gran_set_wall_wiggle, gran_set_wall_shear, gran_get_wall_force, gran_get_wall_motion
@@ -377,6 +378,35 @@ module gran
             import :: c_ptr, c_size_t
             type(c_ptr), value :: sys
             integer(c_size_t) :: n
+        end function
+        ! ---- checkpoints
+        function c_gran_save(sys, path) bind(c, name='gran_save') result(st)
+            import :: c_ptr, c_char, c_int
+            type(c_ptr), value :: sys
+            character(kind=c_char), intent(in) :: path(*)
+            integer(c_int) :: st
+        end function
+        function c_gran_load(path, out) bind(c, name='gran_load') result(st)
+            import :: c_ptr, c_char, c_int
+            character(kind=c_char), intent(in) :: path(*)
+            type(c_ptr), intent(out) :: out
+            integer(c_int) :: st
+        end function
+        function c_gran_save_buffer(sys, buffer, capacity, size) &
+                bind(c, name='gran_save_buffer') result(st)
+            import :: c_ptr, c_int, c_size_t
+            type(c_ptr), value :: sys, buffer
+            integer(c_size_t), value :: capacity
+            integer(c_size_t), intent(out) :: size
+            integer(c_int) :: st
+        end function
+        function c_gran_load_buffer(buffer, size, out) bind(c, name='gran_load_buffer') &
+                result(st)
+            import :: c_ptr, c_int, c_int8_t, c_size_t
+            integer(c_int8_t), intent(in) :: buffer(*)
+            integer(c_size_t), value :: size
+            type(c_ptr), intent(out) :: out
+            integer(c_int) :: st
         end function
         ! ---- walls
         function c_gran_add_wall_plane(sys, axis, position, side, wall_id) &
@@ -1182,6 +1212,80 @@ contains
         integer(c_int64_t) :: n
         n = int(c_gran_neighbor_count(sys%ptr), c_int64_t)
     end function gran_neighbor_count
+
+    ! ---- checkpoints ---------------------------------------------------------------
+    ! Everything that affects the future is saved but the post-force callback: install it
+    ! again after loading. Paths ignore trailing blanks.
+
+    !> Save a checkpoint to path, atomically (a temporary file next to it, renamed over it).
+    subroutine gran_save(sys, path, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        character(len=*), intent(in) :: path
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call check(sys, c_gran_save(sys%ptr, trim(path)//c_null_char), 'gran_save', stat, errmsg)
+    end subroutine gran_save
+
+    !> Load a checkpoint file into sys, a new system (an existing system in sys is NOT
+    !> destroyed). On failure sys is null.
+    subroutine gran_load(sys, path, stat, errmsg)
+        type(gran_system_t), intent(out) :: sys
+        character(len=*), intent(in) :: path
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        integer(c_int) :: st
+        st = c_gran_load(trim(path)//c_null_char, sys%ptr)
+        call check_loaded(sys, st, 'gran_load', stat, errmsg)
+    end subroutine gran_load
+
+    !> The checkpoint gran_save would write, into buffer, allocated to its size in bytes.
+    subroutine gran_save_buffer(sys, buffer, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        integer(c_int8_t), allocatable, target, intent(out) :: buffer(:)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        integer(c_size_t) :: n, filled
+        integer(c_int) :: st
+        st = c_gran_save_buffer(sys%ptr, c_null_ptr, 0_c_size_t, n)
+        if (st == GRAN_OK) then
+            allocate (buffer(n))
+            st = c_gran_save_buffer(sys%ptr, c_loc(buffer), n, filled)
+        else
+            allocate (buffer(0))
+        end if
+        call check(sys, st, 'gran_save_buffer', stat, errmsg)
+    end subroutine gran_save_buffer
+
+    !> Load a checkpoint from the bytes of gran_save_buffer into sys, as gran_load.
+    subroutine gran_load_buffer(sys, buffer, stat, errmsg)
+        type(gran_system_t), intent(out) :: sys
+        integer(c_int8_t), intent(in) :: buffer(:)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        integer(c_int) :: st
+        st = c_gran_load_buffer(buffer, int(size(buffer), c_size_t), sys%ptr)
+        call check_loaded(sys, st, 'gran_load_buffer', stat, errmsg)
+    end subroutine gran_load_buffer
+
+    !> After a failed load the library returns an empty system holding the message (or
+    !> none, out of memory): report it, destroy it, leave sys null.
+    subroutine check_loaded(sys, st, fname, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        integer(c_int), intent(in) :: st
+        character(len=*), intent(in) :: fname
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        character(len=:), allocatable :: msg
+        if (st == GRAN_OK) then
+            call finish(st, fname, '', stat, errmsg)
+        else if (.not. c_associated(sys%ptr)) then
+            call finish(st, fname, gran_status_string(int(st)), stat, errmsg)
+        else
+            msg = gran_last_error(sys)
+            call gran_destroy(sys)
+            call finish(st, fname, msg, stat, errmsg)
+        end if
+    end subroutine check_loaded
 
     ! ---- walls ---------------------------------------------------------------------
     ! Axes are numbered as in C, 0 (x), 1 (y), 2 (z); wall ids count up from 0.

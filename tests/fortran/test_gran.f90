@@ -43,6 +43,7 @@ program test_gran
     call test_external_and_callback()
     call test_contacts_and_stress()
     call test_energy_budget()
+    call test_checkpoints()
 
     write (*, '(i0,a,i0,a)') npass, ' passed, ', nfail, ' failed'
     if (nfail > 0) error stop 1
@@ -704,6 +705,75 @@ contains
             abs(e%balance_error) < 1d-10 * ke0, 'energy budget: 2/7 lost, balanced')
         call gran_destroy(sys)
     end subroutine test_energy_budget
+
+    !> A sphere sliding on the floor, saved mid-slide (wall shear history and all) to a file
+    !> and to a buffer: both loaded copies go on bitwise as the original (the reference is
+    !> the run never saved). Failed loads leave the handle null and say why.
+    subroutine test_checkpoints()
+        character(len=*), parameter :: path = 'test_gran_checkpoint.gran'
+        type(gran_system_t) :: sys, from_file, from_buffer, bad
+        integer(c_int8_t), allocatable :: bytes(:), again(:)
+        real(c_double) :: x(3, 1, 3), v(3, 1, 3), w(3, 1, 3), shear(3, 3)
+        integer :: st, k, u
+        character(len=300) :: msg
+        call make_floor(sys, 1d0, 0.3d0)
+        call gran_step(sys, 2000)
+        call gran_set_velocities(sys, reshape([1d0, 0d0, 0d0], [3, 1]))
+        call gran_step(sys, 500)
+        call gran_save(sys, path)
+        call gran_load(from_file, path)
+        call gran_save_buffer(sys, bytes)
+        call expect(size(bytes) > 0 .and. all(bytes(1:8) == transfer('GRANSAVE', bytes(1:8))), &
+            'checkpoint buffer starts with GRANSAVE')
+        call gran_load_buffer(from_buffer, bytes)
+        call gran_step(sys, 1000)
+        call gran_step(from_file, 1000)
+        call gran_step(from_buffer, 1000)
+        call gran_get_positions(sys, x(:, :, 1))
+        call gran_get_positions(from_file, x(:, :, 2))
+        call gran_get_positions(from_buffer, x(:, :, 3))
+        call gran_get_velocities(sys, v(:, :, 1))
+        call gran_get_velocities(from_file, v(:, :, 2))
+        call gran_get_velocities(from_buffer, v(:, :, 3))
+        call gran_get_omegas(sys, w(:, :, 1))
+        call gran_get_omegas(from_file, w(:, :, 2))
+        call gran_get_omegas(from_buffer, w(:, :, 3))
+        call gran_get_wall_contact_history(sys, 0_c_int64_t, 0, shear(:, 1))
+        call gran_get_wall_contact_history(from_file, 0_c_int64_t, 0, shear(:, 2))
+        call gran_get_wall_contact_history(from_buffer, 0_c_int64_t, 0, shear(:, 3))
+        call expect(any(shear(:, 1) /= 0), 'checkpoint: the wall contact keeps history')
+        do k = 2, 3
+            call expect(all(x(:, :, k) == x(:, :, 1)) .and. all(v(:, :, k) == v(:, :, 1)) .and. &
+                all(w(:, :, k) == w(:, :, 1)) .and. all(shear(:, k) == shear(:, 1)) .and. &
+                gran_current_step(from_file) == gran_current_step(sys), &
+                'checkpoint: loaded copy continues bitwise')
+        end do
+        call gran_save_buffer(from_file, again)
+        call gran_save_buffer(sys, bytes)
+        call expect(size(again) == size(bytes) .and. all(again == bytes), &
+            'checkpoint: loaded copy saves the same bytes')
+
+        msg = ''
+        call gran_load_buffer(bad, bytes(1:size(bytes) - 1), stat=st, errmsg=msg)
+        call expect_err(st, GRAN_ERR_FORMAT, msg, 'truncated', 'load_buffer: truncated')
+        call expect(.not. gran_associated(bad), 'failed load leaves the handle null')
+        msg = ''
+        call gran_load_buffer(bad, transfer('not a checkpoint, just text', bytes), stat=st, &
+            errmsg=msg)
+        call expect_err(st, GRAN_ERR_FORMAT, msg, 'not a libgran checkpoint', 'load_buffer: text')
+        msg = ''
+        call gran_load(bad, 'no_such_dir/none.gran', stat=st, errmsg=msg)
+        call expect_err(st, GRAN_ERR_IO, msg, 'no_such_dir/none.gran', 'load: missing file')
+        call expect(.not. gran_associated(bad), 'failed load leaves the handle null')
+        msg = ''
+        call gran_save(sys, 'no_such_dir/none.gran', stat=st, errmsg=msg)
+        call expect_err(st, GRAN_ERR_IO, msg, 'no_such_dir/none.gran', 'save: missing directory')
+        open (newunit=u, file=path, status='old')
+        close (u, status='delete')
+        call gran_destroy(sys)
+        call gran_destroy(from_file)
+        call gran_destroy(from_buffer)
+    end subroutine test_checkpoints
 
 end program test_gran
 

@@ -942,5 +942,98 @@ class TestContactsEnergyStress(_GranCase):
                                  "history")
 
 
+FORMAT, IO = gran.Status.ERR_FORMAT, gran.Status.ERR_IO
+
+
+class TestCheckpoints(_GranCase):
+    """The reference is the run never saved: a loaded system must continue bitwise as it
+    (tests/test_checkpoint.c checks every part of the state; here, the binding's four
+    calls and their errors)."""
+
+    @staticmethod
+    def _state(s):
+        return [_vec(a) for a in (s.positions, s.velocities, s.omegas, s.forces,
+                                  s.torques)] + [s.current_step, s.time, s.contacts]
+
+    def test_file_and_bytes_continue_bitwise(self):
+        d = tempfile.mkdtemp()
+        try:
+            path = os.path.join(d, "pile.gran")
+            with _pile() as plain, _pile() as saved:
+                self.assertGreater(plain.contact_count, 0)  # history is saved and used
+                saved.save(path)
+                data = saved.save_bytes()
+                self.assertEqual(data[:8], b"GRANSAVE")
+                with open(path, "rb") as f:
+                    self.assertEqual(f.read(), data)
+                self.assertEqual(os.listdir(d), ["pile.gran"])  # no temporary left
+                with gran.System.load(path) as a, \
+                        gran.System.load_bytes(bytearray(data)) as b:
+                    self.assertIsInstance(a, gran.System)
+                    for s in (plain, a, b):
+                        s.step(500)
+                    self.assertEqual(self._state(a), self._state(plain))
+                    self.assertEqual(self._state(b), self._state(plain))
+                    self.assertEqual(a.save_bytes(), plain.save_bytes())
+        finally:
+            shutil.rmtree(d)
+
+    def test_callback_is_not_saved(self):
+        calls = [0]
+
+        def count(_):
+            calls[0] += 1
+        with _free() as s:
+            s.set_post_force_callback(count)
+            s.step(2)
+            self.assertEqual(calls[0], 3)  # the setup evaluation and two steps
+            with gran.System.load_bytes(s.save_bytes()) as t:
+                t.step(2)
+            self.assertEqual(calls[0], 3)
+
+    def test_bad_checkpoints(self):
+        # A failed load raises with the message of the empty system it made (then freed).
+        with _free() as s:
+            data = s.save_bytes()
+        for bad, needle in ((b"", "not a libgran checkpoint"),
+                            (b"hello, world\n", "not a libgran checkpoint"),
+                            (data[:-1], "truncated"), (data + b"\0", "appended"),
+                            (data[:40] + bytes([data[40] ^ 1]) + data[41:], "checksum")):
+            self.assertGranError(lambda: gran.System.load_bytes(bad), FORMAT, needle)
+        d = tempfile.mkdtemp()
+        try:
+            missing = os.path.join(d, "missing.gran")
+            self.assertGranError(lambda: gran.System.load(missing), IO, missing)
+            with _free() as s:
+                nowhere = os.path.join(d, "no", "such", "dir.gran")
+                self.assertGranError(lambda: s.save(nowhere), IO, nowhere)
+            self.assertEqual(os.listdir(d), [])
+        finally:
+            shutil.rmtree(d)
+        for call in (lambda: gran.System.load(3), lambda: gran.System.load_bytes("GRANSAVE"),
+                     lambda: gran.System.load_bytes(None)):
+            with self.assertRaises(TypeError):
+                call()
+        with self.assertRaises(ValueError):
+            gran.System.load("a\0b")
+
+    def test_no_save_from_callback(self):
+        seen = []
+
+        def try_saving(system):
+            for call in (system.save_bytes, lambda: system.save(os.devnull)):
+                try:
+                    call()
+                except gran.GranError as exc:
+                    seen.append((exc.status, "callback" in exc.library_message))
+        with _free() as s:
+            s.set_post_force_callback(try_saving)
+            s.step(1)
+        self.assertEqual(seen, [(STATE, True)] * 4)  # setup evaluation and step, two calls
+        s = _free()
+        s.close()
+        with self.assertRaises(gran.ClosedSystemError):
+            s.save_bytes()
+
 if __name__ == "__main__":
     unittest.main()

@@ -16,7 +16,8 @@ return arrays of shape (n, 3) or (n,); without it, flat ``array.array`` objects.
 Any non-OK status from the C library raises :class:`GranError`.
 
 Walls, random insertion, external forces and a post-force callback (for coupling),
-contact records, the energy budget and the stress tensor are methods of :class:`System`;
+contact records, the energy budget, the stress tensor and checkpoints
+(:meth:`System.save`, :meth:`System.load`) are methods of :class:`System`;
 axes are numbered 0 (x), 1 (y), 2 (z) and wall ids count up from 0, as in C.
 """
 
@@ -328,6 +329,17 @@ def _double_buffer(value: Any, arg: str, width: int, n: Optional[int]) -> _Buf:
     return _Buf(obj, ptr, n)
 
 
+def _path(value: Any, arg: str) -> bytes:
+    """A file name for C: str, bytes or os.PathLike, without NUL bytes."""
+    if not isinstance(value, (str, bytes, os.PathLike)):
+        raise TypeError("%s must be a str, bytes or os.PathLike, got %s"
+                        % (arg, type(value).__name__))
+    encoded = os.fsencode(value)
+    if b"\0" in encoded:
+        raise ValueError("%s must not contain NUL characters" % arg)
+    return encoded
+
+
 def _three(value: Any, arg: str) -> Any:
     return _double_buffer(value, arg, 1, 3).ptr
 
@@ -420,15 +432,18 @@ class System:
 
     def __init__(self) -> None:
         """Create an empty system (gran_create)."""
-        self._h: Optional[int] = None
-        self._post_force: Any = None  # the C thunk of the callback, kept alive here
-        self._callback_error: Optional[BaseException] = None
-        self._in_callback = False
+        self._adopt(None)
         h = c_void_p()
         st = _L.gran_create(byref(h))
         if st != Status.OK or not h.value:
             raise GranError(st or int(Status.ERR_NOMEM), "System()", "gran_create failed")
         self._h = h.value
+
+    def _adopt(self, handle: Optional[int]) -> None:
+        self._h: Optional[int] = handle
+        self._post_force: Any = None  # the C thunk of the callback, kept alive here
+        self._callback_error: Optional[BaseException] = None
+        self._in_callback = False
 
     # -- lifecycle ----------------------------------------------------------------------
     def close(self) -> None:
@@ -695,6 +710,55 @@ class System:
         res, ptr = _out_buffer("d", width, 1)
         self._check(fn(h, *args, ptr), name)
         return res
+
+    # -- checkpoints --------------------------------------------------------------------
+    def save(self, path: Union[str, bytes, "os.PathLike[Any]"]) -> None:
+        """Save a checkpoint to *path*, atomically: written to a temporary file next to it,
+        flushed and renamed over it. It holds everything that affects the future but the
+        post-force callback; a loaded system continues bit for bit."""
+        h = self._handle("save")
+        self._check(_L.gran_save(h, _path(path, "path")), "save")
+
+    def save_bytes(self) -> bytes:
+        """The checkpoint :meth:`save` would write, as bytes."""
+        h = self._handle("save_bytes")
+        size = c_size_t(0)
+        self._check(_L.gran_save_buffer(h, None, 0, byref(size)), "save_bytes")
+        buffer = ctypes.create_string_buffer(max(size.value, 1))
+        self._check(_L.gran_save_buffer(h, buffer, size.value, byref(size)), "save_bytes")
+        return buffer.raw[:size.value]
+
+    @classmethod
+    def load(cls, path: Union[str, bytes, "os.PathLike[Any]"]) -> "System":
+        """A new System from a checkpoint file (see :meth:`save`); without a post-force
+        callback, which is not saved. Raises GranError (ERR_IO, ERR_FORMAT) saying what
+        was wrong."""
+        encoded = _path(path, "path")
+        return cls._loaded(lambda out: _L.gran_load(encoded, out), "load")
+
+    @classmethod
+    def load_bytes(cls, data: Union[bytes, bytearray, memoryview]) -> "System":
+        """A new System from a checkpoint in memory (see :meth:`save_bytes`)."""
+        if isinstance(data, str) or not isinstance(data, (bytes, bytearray, memoryview)):
+            raise TypeError("data must be bytes, bytearray or memoryview, got %s"
+                            % type(data).__name__)
+        raw = bytes(data)
+        return cls._loaded(lambda out: _L.gran_load_buffer(raw, len(raw), out), "load_bytes")
+
+    @classmethod
+    def _loaded(cls, load: Callable[[Any], int], method: str) -> "System":
+        """Wrap the handle a gran_load* call makes. On failure it is an empty system that
+        holds the message: read, destroyed, raised."""
+        h = c_void_p()
+        st = load(byref(h))
+        if st != Status.OK:
+            message = _decode(_L.gran_last_error(h.value)) if h.value else ""
+            if h.value:
+                _L.gran_destroy(h.value)
+            raise GranError(st, "System." + method, message)
+        s = cls.__new__(cls)
+        s._adopt(h.value)
+        return s
 
     # -- walls --------------------------------------------------------------------------
     def add_wall_plane(self, axis: int, position: float, side: int = 1) -> int:

@@ -106,6 +106,11 @@ PROTOTYPES = {
     "gran_get_energy": (_status, [_sys_p, _c_double_p, _c_double_p]),
     "gran_contact_count": (c_size_t, [_sys_p]),
     "gran_neighbor_count": (c_size_t, [_sys_p]),
+    # checkpoints
+    "gran_save": (_status, [_sys_p, c_char_p]),
+    "gran_load": (_status, [c_char_p, POINTER(c_void_p)]),
+    "gran_save_buffer": (_status, [_sys_p, c_void_p, c_size_t, _c_size_p]),
+    "gran_load_buffer": (_status, [c_void_p, c_size_t, POINTER(c_void_p)]),
     # walls
     "gran_add_wall_plane": (_status, [_sys_p, c_int, c_double, c_int, _c_int_p]),
     "gran_add_wall_cylinder": (_status, [_sys_p, c_int, c_double, c_double, c_double, _c_int_p]),
