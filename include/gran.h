@@ -557,8 +557,9 @@ GRAN_API size_t gran_neighbor_count(const gran_system *sys);
  * output"). Particles read from a data file keep their LAMMPS id and type. Files are
  * written atomically: to a temporary file in the same directory, flushed to disk, then
  * renamed over the target, so that a reader sees the old file or the new one, never a
- * part. The temporary file is named `.NAME.PID.N.tmp`; it is created with mode 0666 less
- * the umask and removed if the write fails. The writers may be called from the post-force
+ * part. The temporary file is named `PATH.tmp.PID` (with `.N` added if another thread
+ * holds that name); it is created with mode 0666 less the umask and removed if the write
+ * fails. The writers may be called from the post-force
  * callback. */
 /** @{ */
 

@@ -68,19 +68,18 @@ void write_atomically(const std::string &path, const std::string &bytes) {
 
 AtomicFile::AtomicFile(const std::string &path) : path_(path) {
     const size_t slash = path.rfind('/');
-    const std::string dir = slash == std::string::npos ? "" : path.substr(0, slash + 1);
-    const std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
-    if (base.empty()) fail_io("writing", EISDIR);
-    // a hidden name no other writer uses: O_EXCL skips those that exist, whoever made them
-    const std::string stem = dir + "." + base + "." + std::to_string(::getpid()) + ".";
+    const std::string dir = slash == std::string::npos ? "." : path.substr(0, slash + 1);
+    if (path.empty() || slash + 1 == path.size()) fail_io("writing", path.empty() ? ENOENT : EISDIR);
+    // PATH.tmp.PID, or PATH.tmp.PID.N when another writer of this process holds that
+    // name: O_EXCL gives each writer its own
+    const std::string stem = path + ".tmp." + std::to_string(::getpid());
     for (unsigned n = 0; fd_ < 0; ++n) {
-        temp_ = stem + std::to_string(n) + ".tmp";
+        temp_ = n ? stem + "." + std::to_string(n) : stem;
         fd_ = ::open(temp_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
         if (fd_ < 0 && (errno != EEXIST || n == 1000)) {
             const int error = errno;
             temp_.clear();
-            fail_io("creating a temporary file beside it (in '" + (dir.empty() ? "." : dir) + "')",
-                    error);
+            fail_io("creating a temporary file beside it (in '" + dir + "')", error);
         }
     }
     buffer_.reserve(kChunk + 4096);
