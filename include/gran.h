@@ -981,6 +981,46 @@ GRAN_API gran_status gran_set_post_force_callback(gran_system *sys, gran_post_fo
 GRAN_API gran_status gran_add_forces(gran_system *sys, const double *f, const double *torque,
                                      size_t n);
 
+/** @brief What a progress callback is told. */
+typedef struct gran_progress {
+    int64_t step;          /**< Steps completed since creation (gran_current_step()). */
+    int64_t call_step;     /**< Steps completed in the current gran_step() call. */
+    int64_t call_steps;    /**< Steps the current gran_step() call was asked for. */
+    double time;           /**< Simulated time (gran_current_time()). */
+    double kinetic;        /**< Kinetic energy, translational plus rotational. */
+    size_t contacts;       /**< Particle pairs in contact (gran_contact_count()). */
+    double particle_steps_per_second; /**< Speed since the previous report (or since the
+                                           call began), particles times steps per
+                                           wall-clock second. */
+} gran_progress;
+
+/**
+ * @brief A function told how a run is going, every so many steps.
+ * @param progress Where the run stands; valid only during the call.
+ * @param user     The pointer given to gran_set_progress_callback().
+ * @return 0 to go on; anything else ends gran_step(), which returns ::GRAN_ERR_CALLBACK.
+ */
+typedef int (*gran_progress_fn)(const gran_progress *progress, void *user);
+
+/**
+ * @brief Install (or, with NULL, remove) a progress callback, for progress bars and
+ *        thermo tables.
+ *
+ * It is called after each step whose number (gran_current_step()) is a multiple of
+ * @p every, and after the last step of each gran_step() call, when the state is that of
+ * a complete step. It may call the getters; calls that change the system return
+ * ::GRAN_ERR_STATE. Installing it does not change the results of a run.
+ * @param[in,out] sys   The system.
+ * @param[in]      fn    The callback, or NULL.
+ * @param[in]      every Steps between reports, >= 1.
+ * @param[in]      user  Passed to @p fn unchanged.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL handle, or @p every < 1.
+ * @retval GRAN_ERR_STATE   Called from a callback.
+ */
+GRAN_API gran_status gran_set_progress_callback(gran_system *sys, gran_progress_fn fn,
+                                                int64_t every, void *user);
+
 /** @} */
 /* ------------------------------------------------------------------------------------ */
 /** @name Contacts, energy budget and stress

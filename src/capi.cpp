@@ -761,6 +761,19 @@ gran_status gran_set_post_force_callback(gran_system *sys, gran_post_force_fn fn
     });
 }
 
+gran_status gran_set_progress_callback(gran_system *sys, gran_progress_fn fn, int64_t every,
+                                       void *user) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        sys->sys.require_mutable();
+        if (every < 1)
+            fail(GRAN_ERR_INVALID, "every = " + std::to_string(every) + " must be >= 1");
+        std::function<int(const gran_progress &)> callback;
+        if (fn) callback = [fn, user](const gran_progress &p) { return fn(&p, user); };
+        sys->sys.set_progress_callback(std::move(callback), every);
+    });
+}
+
 gran_status gran_add_forces(gran_system *sys, const double *f, const double *torque, size_t n) {
     GRAN_REQUIRE_HANDLE(sys);
     return guarded(sys, [&] {

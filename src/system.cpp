@@ -1,6 +1,7 @@
 #include "system.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <new>
 #include <string>
@@ -11,6 +12,14 @@
 #include "pair_forces.hpp"
 
 namespace gran {
+
+namespace {
+
+double seconds_now() {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+} // namespace
 
 void System::set_box(const double lo[3], const double hi[3], const bool periodic[3]) {
     if (p_.size() > 0)
@@ -384,6 +393,8 @@ void System::step(int64_t nsteps) {
     } book_end{*this};
     if (needs_setup_) setup();
     else check_stable();
+    progress_clock_ = seconds_now();
+    progress_step_ = step_;
     for (int64_t s = 0; s < nsteps; ++s) {
         if (tracking_) ledger_.half_kick(p_, verlet_, tracker_, dt_);
         verlet_.initial(p_);
@@ -419,6 +430,9 @@ void System::step(int64_t nsteps) {
             fail(GRAN_ERR_CALLBACK, "the post-force callback returned " + std::to_string(verdict) +
                                         " in step " + std::to_string(step_) +
                                         ", which was completed; the call stopped there");
+        if (const int told = report_progress(s + 1, nsteps, s + 1 == nsteps))
+            fail(GRAN_ERR_CALLBACK, "the progress callback returned " + std::to_string(told) +
+                                        " after step " + std::to_string(step_) + "; the call stopped there");
         // after the call's last step, only a non-finite value is this call's to
         // report; a step that would be too long is refused by the next call
         if (unstable != p_.size()) s + 1 < nsteps ? report_unstable(unstable) : report_nonfinite();
@@ -553,6 +567,40 @@ void System::clear_external() {
 void System::set_post_force_callback(std::function<int()> callback) {
     callback_.swap(callback);
     needs_setup_ = true;
+}
+
+void System::set_progress_callback(std::function<int(const gran_progress &)> callback, int64_t every) {
+    progress_.swap(callback);
+    progress_every_ = every;
+}
+
+int System::report_progress(int64_t call_step, int64_t call_steps, bool last) {
+    if (!progress_ || (!last && step_ % progress_every_ != 0)) return 0;
+    const double now = seconds_now();
+    gran_progress p;
+    p.step = step_;
+    p.call_step = call_step;
+    p.call_steps = call_steps;
+    p.time = time_;
+    double translational, rotational;
+    energy(translational, rotational);
+    p.kinetic = translational + rotational;
+    p.contacts = contacts_;
+    const double elapsed = now - progress_clock_;
+    p.particle_steps_per_second =
+        elapsed > 0.0 ? static_cast<double>(p_.size()) * static_cast<double>(step_ - progress_step_) / elapsed : 0.0;
+    progress_clock_ = now;
+    progress_step_ = step_;
+    in_callback_ = true;
+    int verdict;
+    try {
+        verdict = progress_(p);
+    } catch (...) {
+        in_callback_ = false;
+        throw;
+    }
+    in_callback_ = false;
+    return verdict;
 }
 
 // ---- tracking --------------------------------------------------------------------------

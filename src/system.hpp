@@ -62,6 +62,8 @@ public:
     void set_external(const double *f, const double *torque);
     void clear_external();
     void set_post_force_callback(std::function<int()> callback);
+    // The progress callback, told after every `every` steps and after a call's last.
+    void set_progress_callback(std::function<int(const gran_progress &)> callback, int64_t every);
     void add_forces(const double *f, const double *torque);
     // Throws GRAN_ERR_STATE from inside the post-force callback.
     void require_mutable() const;
@@ -146,6 +148,12 @@ private:
     Tracker tracker_;
     EnergyLedger ledger_;
     std::function<int()> callback_;
+    std::function<int(const gran_progress &)> progress_;
+    int64_t progress_every_ = 1;
+    // Tell the progress callback, if it is due; returns what it returned.
+    int report_progress(int64_t call_step, int64_t call_steps, bool last);
+    double progress_clock_ = 0.0; // wall-clock seconds at the last report
+    int64_t progress_step_ = 0;   // step at the last report
     bool in_callback_ = false;
     // Pair histories set by the caller, for the next setup: ids lo < hi, shear
     // oriented with x_lo - x_hi.

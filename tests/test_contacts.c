@@ -1257,6 +1257,58 @@ static void test_callback_stops_step(void **state) {
     gran_destroy(twin);
 }
 
+/* ---- progress callback ---------------------------------------------------------------- */
+
+typedef struct {
+    gran_system *sys;
+    int calls, stop_at;
+    int64_t steps[16];
+    int consistent; /* every report agreed with the getters at that moment */
+    gran_status mutation;
+} progress_log;
+
+static int on_progress(const gran_progress *p, void *user) {
+    progress_log *log = user;
+    double kt, kr;
+    assert_ok(gran_get_energy(log->sys, &kt, &kr), log->sys);
+    if (log->calls < 16) log->steps[log->calls] = p->step;
+    log->consistent = log->consistent && p->step == gran_current_step(log->sys) &&
+                      p->time == gran_current_time(log->sys) && p->kinetic == kt + kr &&
+                      p->contacts == gran_contact_count(log->sys) && p->call_step <= p->call_steps &&
+                      p->particle_steps_per_second >= 0.0;
+    log->mutation = gran_step(log->sys, 1); /* not from inside a step */
+    return ++log->calls == log->stop_at;
+}
+
+/* Reported after steps 10, 20, ... and after each call's last step; the reports agree with
+ * the getters; the run is bitwise what it is without a callback; a nonzero return stops
+ * gran_step after the step reported; stepping from inside is refused. */
+static void test_progress_callback(void **state) {
+    (void)state;
+    gran_system *sys = make_dense(GRAN_HOOKE_HISTORY, NULL, NULL);
+    gran_system *plain = make_dense(GRAN_HOOKE_HISTORY, NULL, NULL);
+    progress_log log = {sys, 0, -1, {0}, 1, GRAN_OK};
+    assert_status_msg(gran_set_progress_callback(sys, on_progress, 0, &log), GRAN_ERR_INVALID, sys,
+                      "every = 0");
+    assert_ok(gran_set_progress_callback(sys, on_progress, 10, &log), sys);
+    assert_ok(gran_step(sys, 35), sys);
+    assert_ok(gran_step(plain, 35), plain);
+    assert_int_equal(log.calls, 4);
+    const int64_t expected[4] = {10, 20, 30, 35};
+    assert_memory_equal(log.steps, expected, sizeof expected);
+    assert_true(log.consistent);
+    assert_int_equal(log.mutation, GRAN_ERR_STATE);
+    assert_systems_identical(sys, plain);
+    log.stop_at = log.calls + 2; /* the second report from now stops the call */
+    assert_status_msg(gran_step(sys, 100), GRAN_ERR_CALLBACK, sys, "progress callback");
+    assert_int_equal(gran_current_step(sys), 50);
+    assert_ok(gran_set_progress_callback(sys, NULL, 1, NULL), sys);
+    assert_ok(gran_step(sys, 5), sys);
+    assert_int_equal(log.calls, 6); /* removed: not called again */
+    gran_destroy(sys);
+    gran_destroy(plain);
+}
+
 int main(void) {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_contact_layout),
@@ -1276,6 +1328,7 @@ int main(void) {
         cmocka_unit_test(test_callback_add_forces_like_external),
         cmocka_unit_test(test_callback_refuses_changes),
         cmocka_unit_test(test_callback_stops_step),
+        cmocka_unit_test(test_progress_callback),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
