@@ -38,7 +38,9 @@ static void reals(input *in, double *out, size_t n) {
     for (size_t k = 0; k < n; ++k) out[k] = real(in);
 }
 
-enum { MAX_N = 48 };
+/* Room for every particle the calls below can add (64 calls, at most 31 each), so that
+   buffers of the right size can be passed. */
+enum { MAX_N = 64 * 32 };
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     input in = {data, data + size};
@@ -127,7 +129,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
         }
         /* whatever happened, the system answers for itself */
         if (strlen(gran_last_error(sys)) > 4096) abort();
-        if (gran_count(sys) > 8 * 64 * 32 + 8 * 64) abort();
+        if (gran_count(sys) > MAX_N) abort();
     }
     gran_destroy(sys);
     return 0;
