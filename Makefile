@@ -230,6 +230,8 @@ docs: deps-docs
 	@mkdir -p build/docs
 	cd docs && ( cat Doxyfile; echo "PROJECT_NUMBER = $(VERSION)" ) | doxygen -
 
+-include docs/figures/Makefile.inc
+
 install: all fortran
 	install -d $(DESTDIR)$(INCLUDEDIR) $(DESTDIR)$(LIBDIR)/pkgconfig
 	install -m 644 include/gran.h $(DESTDIR)$(INCLUDEDIR)/gran.h
