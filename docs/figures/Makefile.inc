@@ -1,13 +1,17 @@
-# Figures for the documentation, from real runs (included by the Makefile).
-#   make figures       measure, then draw docs/img/*.png with matplotlib
-#   make deps-figures  Debian's python3-matplotlib
+# Figures for the documentation, from real runs, and the check of docs/migration.md
+# (included by the Makefile).
+#   make figures          measure, then draw docs/img/*.png with matplotlib (about 25 s)
+#   make deps-figures     Debian's python3-matplotlib
+#   make chute            build and run examples/c/chute.c (a few seconds)
+#   make migration-check  run the chute of docs/migration.md in libgran and in LAMMPS and
+#                         compare; the page's code and table must be what was run
 # docs/figures/*.c are small programs against lib/libgran.so that print data columns;
-# docs/figures/plot.py draws them. The C example examples/c/chute.c is built here too.
+# docs/figures/plot.py draws them.
 
 FIG_DATA := build/figures
 FIG_PYTHON ?= /usr/bin/python3
 
-.PHONY: figures deps-figures
+.PHONY: figures deps-figures chute migration-check
 
 deps-figures:
 	@sh tools/ensure-packages.sh python3-matplotlib
@@ -33,3 +37,14 @@ $(FIG_DATA)/pour_energy.dat: $(FIG_DATA)/pour_energy $(FIG_DATA)/pour.state
 
 figures: $(FIG_DATA)/restitution.dat $(FIG_DATA)/hertz.dat $(FIG_DATA)/pour_energy.dat | deps-figures
 	$(FIG_PYTHON) docs/figures/plot.py $(FIG_DATA) docs/img
+
+# The chute flow of docs/migration.md, a translation of LAMMPS's bench/in.chute.
+build/examples/chute: examples/c/chute.c include/gran.h $(SHARED)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -std=c99 -pedantic -Wall -Wextra -Werror -Iinclude $< -o $@ -Llib -lgran $(RPATH) -lm
+
+chute: build/examples/chute
+	cd build/examples && ./chute
+
+migration-check: build/examples/chute | deps-test
+	$(FIG_PYTHON) docs/figures/migration_check.py build/examples/chute build/migration
