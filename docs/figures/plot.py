@@ -64,9 +64,8 @@ def restitution(data_dir, out_dir):
     bottom.set_xlabel(r"normal damping $\gamma_n$  [$\sqrt{g/d}$]")
     fig.tight_layout()
     save(fig, out_dir, "restitution.png")
-    worst = lambda e: np.max(np.abs(e - e_an))  # noqa: E731
     print("  restitution: worst |measured - analytic| %.4f at dt = tc/50, %.4f at tc/500"
-          % (worst(e50), worst(e500)))
+          % (np.max(np.abs(e50 - e_an)), np.max(np.abs(e500 - e_an))))
 
 
 def hertz(data_dir, out_dir):
