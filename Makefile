@@ -204,9 +204,10 @@ build/examples/hopper build/examples/drum: build/examples/%: examples/c/%.c incl
 	$(CC) $(CFLAGS) -std=c99 -pedantic -Wall -Wextra -Werror -Iinclude $< -o $@ -Llib -lgran $(RPATH) -lm
 
 # The other C examples: a hopper discharging through an outlet, a rotating drum.
-examples: build/examples/pour build/examples/hopper build/examples/drum
+examples: build/examples/pour build/examples/hopper build/examples/drum build/examples/chute
 	./build/examples/hopper
 	./build/examples/drum
+	cd build && ./examples/chute
 
 build/bench/chute: bench/chute.c include/gran.h $(STATIC)
 	@mkdir -p $(dir $@)

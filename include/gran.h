@@ -68,7 +68,7 @@ typedef enum gran_status {
     GRAN_ERR_FORMAT,     /**< Input data is malformed. */
     GRAN_ERR_UNSTABLE,   /**< The integration became unstable (too large a step or NaN). */
     GRAN_ERR_INTERNAL,   /**< A bug in libgran; please report it with the message. */
-    GRAN_ERR_CALLBACK    /**< The post-force callback asked gran_step() to stop. */
+    GRAN_ERR_CALLBACK    /**< A callback (post-force or progress) asked gran_step() to stop. */
 } gran_status;
 
 /** @brief The contact laws (LAMMPS granular pair styles). */
@@ -710,7 +710,8 @@ GRAN_API gran_status gran_write_vtk_walls(const gran_system *sys, const char *pa
  * shear history of every contact with particles and walls; the neighbor list as it
  * stands; external forces; contact tracking with its energy budget; the step count and
  * the time. A system loaded from it continues bit for bit as the saved one would have.
- * Only the post-force callback is not saved: install it again after loading.
+ * Only the callbacks (post-force and progress) are not saved: install them again after
+ * loading.
  *
  * The format is binary, with a format version, the writer's byte order and a checksum;
  * it is read on machines of the same byte order. Loading a corrupt, truncated,
