@@ -191,6 +191,9 @@ fuzz: $(addprefix build/fuzz/,$(FUZZ_TARGETS))
 	  grep -E '^(Done|stat::number_of_executed_units|stat::new_units_added)' build/fuzz/$$t.log; \
 	  if [ $$status -ne 0 ]; then tail -40 build/fuzz/$$t.log; exit 1; fi; done
 
+# The instrumented objects are kept between runs.
+.SECONDARY: $(SAN_OBJS) $(TSAN_OBJS) $(FUZZ_OBJS)
+
 # ---- demo, bench ------------------------------------------------------------------
 build/examples/pour: examples/c/pour.c include/gran.h $(SHARED)
 	@mkdir -p $(dir $@)

@@ -306,22 +306,11 @@ int System::compute_forces(bool shear_update, std::vector<SavedHistory> *saved, 
     for (size_t w = 0; w < walls_.size(); ++w)
         wall_contacts_ += wall_forces(walls_[w], w, p_, law_, dt_, shear_update, t,
                                       tracking_ ? &tracker_ : nullptr);
-    int verdict = 0;
-    if (callback_) {
-        in_callback_ = true;
-        try {
-            verdict = callback_();
-        } catch (...) {
-            in_callback_ = false;
-            throw;
-        }
-        in_callback_ = false;
-    }
-    return verdict;
+    return callback_ ? inside(Callback::post_force, callback_) : 0;
 }
 
 void System::require_in_callback() const {
-    if (!in_callback_)
+    if (inside_ != Callback::post_force)
         fail(GRAN_ERR_STATE, "gran_add_forces may only be called from the post-force callback; "
                              "use gran_set_external to hold forces between steps");
 }
@@ -478,9 +467,12 @@ void System::energy(double &translational, double &rotational) const {
 namespace gran {
 
 void System::require_mutable() const {
-    if (in_callback_)
+    if (inside_ == Callback::post_force)
         fail(GRAN_ERR_STATE, "this call changes the system and is not allowed from the "
                              "post-force callback; only getters and gran_add_forces are");
+    if (inside_ == Callback::progress)
+        fail(GRAN_ERR_STATE, "this call changes the system and is not allowed from the "
+                             "progress callback; only getters are");
 }
 
 // ---- walls ---------------------------------------------------------------------------
@@ -604,16 +596,7 @@ int System::report_progress(int64_t call_step, int64_t call_steps, bool last) {
         elapsed > 0.0 ? static_cast<double>(p_.size()) * static_cast<double>(step_ - progress_step_) / elapsed : 0.0;
     progress_clock_ = now;
     progress_step_ = step_;
-    in_callback_ = true;
-    int verdict;
-    try {
-        verdict = progress_(p);
-    } catch (...) {
-        in_callback_ = false;
-        throw;
-    }
-    in_callback_ = false;
-    return verdict;
+    return inside(Callback::progress, [&] { return progress_(p); });
 }
 
 // ---- tracking --------------------------------------------------------------------------

@@ -166,7 +166,17 @@ private:
     int report_progress(int64_t call_step, int64_t call_steps, bool last);
     double progress_clock_ = 0.0; // wall-clock seconds at the last report
     int64_t progress_step_ = 0;   // step at the last report
-    bool in_callback_ = false;
+    // Which callback is running, if any: it decides which calls are refused.
+    enum class Callback { none, post_force, progress };
+    Callback inside_ = Callback::none;
+    template <class F> int inside(Callback which, F &&call) {
+        struct Restore {
+            Callback &flag;
+            ~Restore() { flag = Callback::none; }
+        } restore{inside_};
+        inside_ = which;
+        return call();
+    }
     // Pair histories set by the caller, for the next setup: ids lo < hi, shear
     // oriented with x_lo - x_hi.
     struct PendingHistory {

@@ -1264,7 +1264,7 @@ typedef struct {
     int calls, stop_at;
     int64_t steps[16];
     int consistent; /* every report agreed with the getters at that moment */
-    gran_status mutation;
+    gran_status mutation, forces;
 } progress_log;
 
 static int on_progress(const gran_progress *p, void *user) {
@@ -1277,6 +1277,7 @@ static int on_progress(const gran_progress *p, void *user) {
                       p->contacts == gran_contact_count(log->sys) && p->call_step <= p->call_steps &&
                       p->particle_steps_per_second >= 0.0;
     log->mutation = gran_step(log->sys, 1); /* not from inside a step */
+    log->forces = gran_add_forces(log->sys, NULL, NULL, gran_count(log->sys)); /* post-force only */
     return ++log->calls == log->stop_at;
 }
 
@@ -1287,7 +1288,7 @@ static void test_progress_callback(void **state) {
     (void)state;
     gran_system *sys = make_dense(GRAN_HOOKE_HISTORY, NULL, NULL);
     gran_system *plain = make_dense(GRAN_HOOKE_HISTORY, NULL, NULL);
-    progress_log log = {sys, 0, -1, {0}, 1, GRAN_OK};
+    progress_log log = {sys, 0, -1, {0}, 1, GRAN_OK, GRAN_OK};
     assert_status_msg(gran_set_progress_callback(sys, on_progress, 0, &log), GRAN_ERR_INVALID, sys,
                       "every = 0");
     assert_ok(gran_set_progress_callback(sys, on_progress, 10, &log), sys);
@@ -1298,6 +1299,7 @@ static void test_progress_callback(void **state) {
     assert_memory_equal(log.steps, expected, sizeof expected);
     assert_true(log.consistent);
     assert_int_equal(log.mutation, GRAN_ERR_STATE);
+    assert_int_equal(log.forces, GRAN_ERR_STATE);
     assert_systems_identical(sys, plain);
     log.stop_at = log.calls + 2; /* the second report from now stops the call */
     assert_status_msg(gran_step(sys, 100), GRAN_ERR_CALLBACK, sys, "progress callback");

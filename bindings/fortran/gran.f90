@@ -23,7 +23,9 @@
 !>   gran_energy_t; gran_get_contacts allocates its result to the number of contacts.
 !> - The post-force callback is a bind(c) function with the abstract interface
 !>   gran_post_force_fn, user data a type(c_ptr) (e.g. c_loc of a target); inside it,
-!>   gran_callback_system(sys) is the handle for the getters and gran_add_forces.
+!>   gran_callback_system(sys) is the handle for the getters and gran_add_forces. The
+!>   progress callback is one with the interface gran_progress_fn, told a gran_progress_t.
+!> - File names (checkpoints, LAMMPS data files, dumps, VTK files) ignore trailing blanks.
 module gran
     use, intrinsic :: iso_c_binding
     use, intrinsic :: iso_fortran_env, only: error_unit
@@ -99,6 +101,32 @@ module gran
     end interface
     public :: gran_post_force_fn
 
+    !> struct gran_progress: where a run stands, as told to the progress callback. step
+    !> counts the steps since creation (gran_current_step), call_step and call_steps those
+    !> done in and asked of the current gran_step call; kinetic is translational plus
+    !> rotational energy, contacts the pairs in contact (gran_contact_count), and
+    !> particle_steps_per_second the speed since the previous report (or the call's start).
+    type, bind(c), public :: gran_progress_t
+        integer(c_int64_t) :: step, call_step, call_steps
+        real(c_double) :: time, kinetic
+        integer(c_size_t) :: contacts
+        real(c_double) :: particle_steps_per_second
+    end type gran_progress_t
+
+    !> The progress callback (gran_progress_fn): write it as a bind(c) function with this
+    !> interface. progress is valid only during the call; user is the pointer given to
+    !> gran_set_progress_callback. Return 0 to go on; anything else ends gran_step with
+    !> GRAN_ERR_CALLBACK. As in the post-force callback, pass stat to the calls it makes.
+    abstract interface
+        function gran_progress_fn(progress, user) bind(c) result(r)
+            import :: c_ptr, c_int, gran_progress_t
+            type(gran_progress_t), intent(in) :: progress
+            type(c_ptr), value :: user
+            integer(c_int) :: r
+        end function gran_progress_fn
+    end interface
+    public :: gran_progress_fn
+
     !> Opaque handle to one system. Default-initialized to "no system".
     type, public :: gran_system_t
         private
@@ -117,6 +145,8 @@ module gran
     public :: gran_get_ids, gran_get_positions, gran_get_images, gran_get_velocities
     public :: gran_get_omegas, gran_get_forces, gran_get_torques, gran_get_radii
     public :: gran_get_masses, gran_get_energy, gran_contact_count, gran_neighbor_count
+    public :: gran_read_lammps_data, gran_find_lammps_id, gran_get_lammps_ids
+    public :: gran_write_lammps_dump, gran_write_vtk, gran_write_vtk_walls
     public :: gran_save, gran_load, gran_save_buffer, gran_load_buffer
     public :: gran_add_wall_plane, gran_add_wall_cylinder, gran_wall_count
     public :: gran_set_wall_pair_style, gran_set_wall_pair_style_name, gran_set_wall_tangential
@@ -124,7 +154,7 @@ module gran
     public :: gran_insert_random, gran_remove_particles, gran_remove_in_region
     public :: gran_set_types, gran_get_types, gran_set_frozen_type
     public :: gran_set_external, gran_clear_external, gran_set_post_force_callback
-    public :: gran_add_forces, gran_callback_system
+    public :: gran_add_forces, gran_callback_system, gran_set_progress_callback
     public :: gran_track_contacts, gran_get_contacts, gran_get_contact_history
     public :: gran_set_contact_history, gran_get_wall_contact_history
     public :: gran_set_wall_contact_history, gran_get_energy_budget, gran_get_stress
@@ -379,6 +409,51 @@ module gran
             type(c_ptr), value :: sys
             integer(c_size_t) :: n
         end function
+        ! ---- input and output
+        function c_gran_read_lammps_data(sys, path, added) &
+                bind(c, name='gran_read_lammps_data') result(st)
+            import :: c_ptr, c_char, c_int, c_size_t
+            type(c_ptr), value :: sys
+            character(kind=c_char), intent(in) :: path(*)
+            integer(c_size_t), intent(inout) :: added
+            integer(c_int) :: st
+        end function
+        function c_gran_find_lammps_id(sys, lammps_id, id) bind(c, name='gran_find_lammps_id') &
+                result(st)
+            import :: c_ptr, c_int, c_int64_t
+            type(c_ptr), value :: sys
+            integer(c_int64_t), value :: lammps_id
+            integer(c_int64_t), intent(inout) :: id ! unchanged on failure
+            integer(c_int) :: st
+        end function
+        function c_gran_get_lammps_ids(sys, b, n) bind(c, name='gran_get_lammps_ids') result(st)
+            import :: c_ptr, c_int, c_size_t
+            type(c_ptr), value :: sys, b
+            integer(c_size_t), value :: n
+            integer(c_int) :: st
+        end function
+        function c_gran_write_lammps_dump(sys, path, append) &
+                bind(c, name='gran_write_lammps_dump') result(st)
+            import :: c_ptr, c_char, c_int
+            type(c_ptr), value :: sys
+            character(kind=c_char), intent(in) :: path(*)
+            integer(c_int), value :: append
+            integer(c_int) :: st
+        end function
+        function c_gran_write_vtk(sys, path) bind(c, name='gran_write_vtk') result(st)
+            import :: c_ptr, c_char, c_int
+            type(c_ptr), value :: sys
+            character(kind=c_char), intent(in) :: path(*)
+            integer(c_int) :: st
+        end function
+        function c_gran_write_vtk_walls(sys, path, lo, hi) bind(c, name='gran_write_vtk_walls') &
+                result(st)
+            import :: c_ptr, c_char, c_int, c_double
+            type(c_ptr), value :: sys
+            character(kind=c_char), intent(in) :: path(*)
+            real(c_double), intent(in) :: lo(3), hi(3)
+            integer(c_int) :: st
+        end function
         ! ---- checkpoints
         function c_gran_save(sys, path) bind(c, name='gran_save') result(st)
             import :: c_ptr, c_char, c_int
@@ -551,6 +626,14 @@ module gran
             import :: c_ptr, c_int, c_size_t
             type(c_ptr), value :: sys, f, torque
             integer(c_size_t), value :: n
+            integer(c_int) :: st
+        end function
+        function c_gran_set_progress_callback(sys, fn, every, user) &
+                bind(c, name='gran_set_progress_callback') result(st)
+            import :: c_ptr, c_funptr, c_int, c_int64_t
+            type(c_ptr), value :: sys, user
+            type(c_funptr), value :: fn
+            integer(c_int64_t), value :: every
             integer(c_int) :: st
         end function
         ! ---- contacts, energy budget, stress
@@ -1213,9 +1296,107 @@ contains
         n = int(c_gran_neighbor_count(sys%ptr), c_int64_t)
     end function gran_neighbor_count
 
+    ! ---- input and output ----------------------------------------------------------
+    ! LAMMPS data files in, LAMMPS dumps and VTK files out; files are written atomically
+    ! (a temporary file next to the target, renamed over it).
+
+    !> Add the particles of a LAMMPS data file of atom style sphere (or granular),
+    !> all-or-nothing; added (optional) gets their number. Each keeps its LAMMPS id and
+    !> type. Without a box the header's bounds become it, no axis periodic; with one they
+    !> must equal it. Malformed content gives GRAN_ERR_FORMAT with the line number.
+    subroutine gran_read_lammps_data(sys, path, added, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        character(len=*), intent(in) :: path
+        integer, intent(out), optional :: added
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        integer(c_size_t) :: k
+        k = 0
+        call check(sys, c_gran_read_lammps_data(sys%ptr, trim(path)//c_null_char, k), &
+            'gran_read_lammps_data', stat, errmsg)
+        if (present(added)) added = int(k)
+    end subroutine gran_read_lammps_data
+
+    !> id receives the libgran id of the particle with LAMMPS id lammps_id (-1 if none,
+    !> GRAN_ERR_RANGE). Takes time proportional to the number of particles; for many, read
+    !> gran_get_lammps_ids once.
+    subroutine gran_find_lammps_id(sys, lammps_id, id, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        integer(c_int64_t), intent(in) :: lammps_id
+        integer(c_int64_t), intent(out) :: id
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        id = -1
+        call check(sys, c_gran_find_lammps_id(sys%ptr, lammps_id, id), 'gran_find_lammps_id', &
+            stat, errmsg)
+    end subroutine gran_find_lammps_id
+
+    !> ids(>= gran_count(sys)): every particle's LAMMPS id in id order, -1 for particles
+    !> that did not come from a data file.
+    subroutine gran_get_lammps_ids(sys, ids, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        integer(c_int64_t), intent(inout), target, contiguous :: ids(:)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        integer(c_int64_t), target :: dummy(1)
+        if (size(ids) == 0) then
+            call check(sys, c_gran_get_lammps_ids(sys%ptr, c_loc(dummy), 0_c_size_t), &
+                'gran_get_lammps_ids', stat, errmsg)
+        else
+            call check(sys, c_gran_get_lammps_ids(sys%ptr, c_loc(ids), &
+                int(size(ids), c_size_t)), 'gran_get_lammps_ids', stat, errmsg)
+        end if
+    end subroutine gran_get_lammps_ids
+
+    !> Write the current state as one frame of a LAMMPS text dump (style custom: id type
+    !> radius x y z vx vy vz omegax omegay omegaz fx fy fz), replacing the file or, with
+    !> append = .true., after its frames. The id is the LAMMPS id of a particle from a data
+    !> file, else the libgran id + 1.
+    subroutine gran_write_lammps_dump(sys, path, append, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        character(len=*), intent(in) :: path
+        logical, intent(in), optional :: append
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        integer(c_int) :: a
+        a = 0
+        if (present(append)) a = merge(1_c_int, 0_c_int, append)
+        call check(sys, c_gran_write_lammps_dump(sys%ptr, trim(path)//c_null_char, a), &
+            'gran_write_lammps_dump', stat, errmsg)
+    end subroutine gran_write_lammps_dump
+
+    !> Write the particles as VTK XML PolyData (.vtp, ASCII) with point data id, type,
+    !> radius, velocity, angular_velocity and force.
+    subroutine gran_write_vtk(sys, path, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        character(len=*), intent(in) :: path
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call check(sys, c_gran_write_vtk(sys%ptr, trim(path)//c_null_char), 'gran_write_vtk', &
+            stat, errmsg)
+    end subroutine gran_write_vtk
+
+    !> Write the walls, where they are now, as VTK XML PolyData (.vtp, ASCII) clipped to
+    !> the region [lo(3), hi(3)], hi > lo; cell data wall is the wall id.
+    subroutine gran_write_vtk_walls(sys, path, lo, hi, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        character(len=*), intent(in) :: path
+        real(c_double), intent(in) :: lo(:), hi(:)
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        character(len=*), parameter :: fn = 'gran_write_vtk_walls'
+        real(c_double) :: l(3), h(3)
+        if (.not. len_ok(size(lo), 3, fn, 'lo', stat, errmsg)) return
+        if (.not. len_ok(size(hi), 3, fn, 'hi', stat, errmsg)) return
+        l = lo
+        h = hi
+        call check(sys, c_gran_write_vtk_walls(sys%ptr, trim(path)//c_null_char, l, h), fn, &
+            stat, errmsg)
+    end subroutine gran_write_vtk_walls
+
     ! ---- checkpoints ---------------------------------------------------------------
-    ! Everything that affects the future is saved but the post-force callback: install it
-    ! again after loading. Paths ignore trailing blanks.
+    ! Everything that affects the future is saved but the callbacks: install them again
+    ! after loading. Paths ignore trailing blanks.
 
     !> Save a checkpoint to path, atomically (a temporary file next to it, renamed over it).
     subroutine gran_save(sys, path, stat, errmsg)
@@ -1649,6 +1830,30 @@ contains
         character(len=*), intent(inout), optional :: errmsg
         call forces_call(sys, 2, 'gran_add_forces', f, torque, stat, errmsg)
     end subroutine gran_add_forces
+
+    !> Install fn (see gran_progress_fn), called with user (default c_null_ptr) after each
+    !> step whose number is a multiple of every (>= 1, default 1) and after the last step
+    !> of each gran_step call; without fn, remove the callback. It does not change the
+    !> results of a run.
+    subroutine gran_set_progress_callback(sys, fn, every, user, stat, errmsg)
+        type(gran_system_t), intent(inout) :: sys
+        procedure(gran_progress_fn), optional :: fn
+        integer, intent(in), optional :: every
+        type(c_ptr), intent(in), optional :: user
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        type(c_funptr) :: pf
+        type(c_ptr) :: pu
+        integer(c_int64_t) :: n
+        pf = c_null_funptr
+        if (present(fn)) pf = c_funloc(fn)
+        n = 1
+        if (present(every)) n = int(every, c_int64_t)
+        pu = c_null_ptr
+        if (present(user)) pu = user
+        call check(sys, c_gran_set_progress_callback(sys%ptr, pf, n, pu), &
+            'gran_set_progress_callback', stat, errmsg)
+    end subroutine gran_set_progress_callback
 
     !> The handle of the system a post-force callback is given as its sys argument. It
     !> borrows that system: never gran_destroy it.

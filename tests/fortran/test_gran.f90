@@ -14,12 +14,25 @@ program test_gran
     real(c_double), parameter :: r0 = 0.5d0, d0 = 0.99d0
     real(c_double), parameter :: mass = 4d0 / 3d0 * acos(-1d0) * r0**3
 
+    !> What progress_callback records (user points to one). It is declared again there:
+    !> bind(c) types of the same name and components are the same type.
+    type, bind(c) :: progress_log_t
+        integer(c_int) :: calls, stop_at ! reports so far, the one that stops (0: none)
+        type(gran_progress_t) :: reports(8)
+    end type progress_log_t
+
     interface
         function push_callback(sys, user) bind(c) result(r)
             import :: c_ptr, c_int
             type(c_ptr), value :: sys, user
             integer(c_int) :: r
         end function push_callback
+        function progress_callback(progress, user) bind(c) result(r)
+            import :: c_ptr, c_int, gran_progress_t
+            type(gran_progress_t), intent(in) :: progress
+            type(c_ptr), value :: user
+            integer(c_int) :: r
+        end function progress_callback
     end interface
 
     if (command_argument_count() >= 1) then
@@ -44,6 +57,9 @@ program test_gran
     call test_contacts_and_stress()
     call test_energy_budget()
     call test_checkpoints()
+    call test_lammps_data()
+    call test_dump_and_vtk()
+    call test_progress()
 
     write (*, '(i0,a,i0,a)') npass, ' passed, ', nfail, ' failed'
     if (nfail > 0) error stop 1
@@ -347,8 +363,10 @@ contains
     subroutine test_struct_layout()
         type(gran_contact_t) :: c
         type(gran_energy_t) :: e
+        type(gran_progress_t) :: p
         call expect(c_sizeof(c) == 248, 'sizeof(gran_contact_t) = 248')
         call expect(c_sizeof(e) == 14 * 8, 'sizeof(gran_energy_t) = 14 doubles')
+        call expect(c_sizeof(p) == 7 * 8, 'sizeof(gran_progress_t) = 7 members of 8 bytes')
     end subroutine test_struct_layout
 
     !> Resting on a floor with its own law (kn_w) under a held tangential force F < xmu m g
@@ -775,6 +793,255 @@ contains
         call gran_destroy(from_buffer)
     end subroutine test_checkpoints
 
+    ! ---- input and output, progress ----------------------------------------------------
+
+    !> Three spheres of a LAMMPS data file, their lines out of id order (7, 3, 5), with
+    !> velocities; line 11 is the first atom.
+    subroutine data_lines(lines)
+        character(len=40), intent(out) :: lines(19)
+        lines = [character(len=40) :: 'LAMMPS data file: three spheres', '', '3 atoms', &
+            '2 atom types', '0 4 xlo xhi', '0 4 ylo yhi', '0 6 zlo zhi', '', 'Atoms # sphere', &
+            '', '7 2 1.0 1.5 1 1 1', '3 1 0.8 2.0 3 1 1', '5 1 1.0 1.0 1 3 2', '', &
+            'Velocities', '', '3 0.1 0 0 0 0 0', '5 0 0.2 0 0 0 0', '7 0 0 -0.3 0 0 0.5']
+    end subroutine data_lines
+
+    subroutine write_lines(path, lines)
+        character(len=*), intent(in) :: path, lines(:)
+        integer :: u, k
+        open (newunit=u, file=path, status='replace', action='write')
+        do k = 1, size(lines)
+            write (u, '(a)') trim(lines(k))
+        end do
+        close (u)
+    end subroutine write_lines
+
+    subroutine delete_file(path)
+        character(len=*), intent(in) :: path
+        integer :: u
+        open (newunit=u, file=path, status='old')
+        close (u, status='delete')
+    end subroutine delete_file
+
+    !> The first line of a file ('' if it cannot be read).
+    function first_line(path) result(line)
+        character(len=*), intent(in) :: path
+        character(len=80) :: line
+        integer :: u, ios
+        line = ''
+        open (newunit=u, file=path, status='old', action='read', iostat=ios)
+        if (ios /= 0) return
+        read (u, '(a)', iostat=ios) line
+        close (u)
+    end function first_line
+
+    !> A system read from data_lines, then a fourth sphere added that has no LAMMPS id.
+    subroutine make_read(sys)
+        type(gran_system_t), intent(out) :: sys
+        character(len=40) :: lines(19)
+        integer :: added
+        call data_lines(lines)
+        call write_lines('test_gran_three.data', lines)
+        call gran_create(sys)
+        call gran_read_lammps_data(sys, 'test_gran_three.data', added)
+        call delete_file('test_gran_three.data')
+        call expect(added == 3, 'read_lammps_data: 3 added')
+        call gran_add_particles(sys, reshape([3d0, 3d0, 4d0], [3, 1]), [r0], [1d0])
+        call gran_set_timestep(sys, 1d-3)
+        call gran_set_pair_style(sys, GRAN_HOOKE, 1d4, 10d0, 0.5d0, 1)
+    end subroutine make_read
+
+    !> Added in ascending LAMMPS id order (3, 5, 7) with their types, positions and
+    !> velocities as written, radius d/2 and mass density pi/6 d^3 (1e-15: LAMMPS's order
+    !> of the product may round the last bit differently); the fourth sphere has LAMMPS id
+    !> -1. A malformed file gives GRAN_ERR_FORMAT with its line and adds nothing.
+    subroutine test_lammps_data()
+        real(c_double), parameter :: pi = acos(-1d0)
+        type(gran_system_t) :: sys
+        character(len=40) :: lines(19)
+        integer(c_int64_t) :: lids(4), id
+        integer(c_int32_t) :: types(4)
+        real(c_double) :: x(3, 4), v(3, 4), w(3, 4), rad(4), m(4)
+        integer :: st, added
+        character(len=300) :: msg
+        call make_read(sys)
+        call gran_get_lammps_ids(sys, lids)
+        call gran_get_types(sys, types)
+        call expect(gran_count(sys) == 4 .and. all(lids == [3, 5, 7, -1]) .and. &
+            all(types == [1, 1, 2, 0]), 'read_lammps_data: LAMMPS ids and types in id order')
+        call gran_find_lammps_id(sys, 7_c_int64_t, id)
+        call expect(id == 2, 'find_lammps_id(7) = 2')
+        msg = ''
+        call gran_find_lammps_id(sys, 4_c_int64_t, id, stat=st, errmsg=msg)
+        call expect_err(st, GRAN_ERR_RANGE, msg, 'lammps_id = 4', 'find_lammps_id: not held')
+        call expect(id == -1, 'find_lammps_id: -1 when not found')
+        call gran_get_positions(sys, x)
+        call gran_get_velocities(sys, v)
+        call gran_get_omegas(sys, w)
+        call gran_get_radii(sys, rad)
+        call gran_get_masses(sys, m)
+        call expect(all(x(:, 1:3) == reshape([3d0, 1d0, 1d0, 1d0, 3d0, 2d0, 1d0, 1d0, 1d0], &
+            [3, 3])), 'read_lammps_data: positions')
+        call expect(all(v(:, 1:3) == reshape([0.1d0, 0d0, 0d0, 0d0, 0.2d0, 0d0, 0d0, 0d0, &
+            -0.3d0], [3, 3])) .and. all(w(:, 1:2) == 0) .and. all(w(:, 3) == [0d0, 0d0, 0.5d0]), &
+            'read_lammps_data: velocities')
+        call expect(all(rad == [0.4d0, 0.5d0, 0.5d0, r0]) .and. &
+            all(abs(m(1:3) / ([2d0 * 0.8d0**3, 1d0, 1.5d0] * pi / 6) - 1) < 1d-15), &
+            'read_lammps_data: radius d/2, mass density pi/6 d^3')
+        call gran_destroy(sys)
+
+        call data_lines(lines)
+        lines(13) = '5 1 0 1.0 1 3 2'
+        call write_lines('test_gran_bad.data', lines)
+        call gran_create(sys)
+        msg = ''
+        added = -1
+        call gran_read_lammps_data(sys, 'test_gran_bad.data', added, stat=st, errmsg=msg)
+        call expect_err(st, GRAN_ERR_FORMAT, msg, 'line 13: diameter', &
+            'read_lammps_data: malformed line')
+        call expect(added == 0 .and. gran_count(sys) == 0, 'malformed file: nothing added')
+        call delete_file('test_gran_bad.data')
+        msg = ''
+        call gran_read_lammps_data(sys, 'no_such_dir/none.data', stat=st, errmsg=msg)
+        call expect_err(st, GRAN_ERR_IO, msg, 'no_such_dir/none.data', 'read_lammps_data: missing')
+        call gran_destroy(sys)
+    end subroutine test_lammps_data
+
+    !> A dump frame holds the getters' numbers to the bit (%.17g reads back exactly), ids
+    !> the LAMMPS ids and libgran id + 1 (4) for the added sphere; appending adds a frame.
+    !> The VTK files are XML.
+    subroutine test_dump_and_vtk()
+        character(len=*), parameter :: dump = 'test_gran.dump', vtk = 'test_gran.vtp', &
+            walls = 'test_gran_walls.vtp'
+        type(gran_system_t) :: sys
+        real(c_double) :: x(3, 4), v(3, 4), w(3, 4), f(3, 4), rad(4), bounds(2, 3), vals(13)
+        integer(c_int64_t) :: step, lid(4)
+        integer :: u, k, n, typ, st, frames, ios
+        character(len=300) :: line, msg
+        call make_read(sys)
+        call gran_set_gravity(sys, [0d0, 0d0, -1d0])
+        call gran_step(sys, 2)
+        call gran_write_lammps_dump(sys, dump)
+        call gran_get_positions(sys, x)
+        call gran_get_velocities(sys, v)
+        call gran_get_omegas(sys, w)
+        call gran_get_forces(sys, f)
+        call gran_get_radii(sys, rad)
+        open (newunit=u, file=dump, status='old', action='read')
+        read (u, '(a)') line
+        call expect(line == 'ITEM: TIMESTEP', 'dump: ITEM: TIMESTEP')
+        read (u, *) step
+        read (u, '(a)') line
+        read (u, *) n
+        call expect(step == 2 .and. line == 'ITEM: NUMBER OF ATOMS' .and. n == 4, &
+            'dump: step 2, 4 atoms')
+        read (u, '(a)') line
+        read (u, *) bounds
+        call expect(line == 'ITEM: BOX BOUNDS ff ff ff' .and. all(bounds == reshape([0d0, 4d0, &
+            0d0, 4d0, 0d0, 6d0], [2, 3])), 'dump: box bounds')
+        read (u, '(a)') line
+        call expect(line == 'ITEM: ATOMS id type radius x y z vx vy vz omegax omegay omegaz ' &
+            //'fx fy fz', 'dump: columns')
+        read (u, *) lid(1), typ, vals
+        call expect(lid(1) == 3 .and. typ == 1 .and. all(vals == [rad(1), x(:, 1), v(:, 1), &
+            w(:, 1), f(:, 1)]) .and. f(3, 1) < 0, 'dump: first line, bit for bit')
+        do k = 2, 4
+            read (u, *) lid(k)
+        end do
+        call expect(all(lid == [3, 5, 7, 4]), 'dump: LAMMPS ids, then libgran id + 1')
+        close (u)
+        call gran_step(sys, 1)
+        call gran_write_lammps_dump(sys, dump, append=.true.)
+        frames = 0
+        open (newunit=u, file=dump, status='old', action='read')
+        do
+            read (u, '(a)', iostat=ios) line
+            if (ios /= 0) exit
+            if (line == 'ITEM: TIMESTEP') frames = frames + 1
+        end do
+        close (u, status='delete')
+        call expect(frames == 2, 'dump: append adds a frame')
+        msg = ''
+        call gran_write_lammps_dump(sys, 'no_such_dir/run.dump', stat=st, errmsg=msg)
+        call expect_err(st, GRAN_ERR_IO, msg, 'no_such_dir/run.dump', 'dump: missing directory')
+
+        call gran_write_vtk(sys, vtk)
+        call expect(first_line(vtk) == '<?xml version="1.0"?>', 'write_vtk: an XML file')
+        call delete_file(vtk)
+        call gran_add_wall_plane(sys, 2, 0d0, 1)
+        call gran_write_vtk_walls(sys, walls, [0d0, 0d0, 0d0], [4d0, 4d0, 6d0])
+        call expect(first_line(walls) == '<?xml version="1.0"?>', 'write_vtk_walls: an XML file')
+        call delete_file(walls)
+        msg = ''
+        call gran_write_vtk_walls(sys, walls, [0d0, 0d0, 0d0], [4d0, 0d0, 6d0], st, msg)
+        call expect_err(st, GRAN_ERR_INVALID, msg, 'hi[1]', 'write_vtk_walls: hi <= lo')
+        msg = ''
+        call gran_write_vtk_walls(sys, walls, [0d0, 0d0], [4d0, 4d0, 6d0], st, msg)
+        call expect_err(st, GRAN_ERR_INVALID, msg, 'lo', 'write_vtk_walls: lo of 2')
+        call gran_destroy(sys)
+    end subroutine test_dump_and_vtk
+
+    !> Two spheres 0.002 apart closing at 2 (in contact from step 6): reported after steps
+    !> 10, 20, 30 and the call's last (35), then 40 and 42 (the next call's last); the last
+    !> report is the state the call leaves; time = step dt (1e-15: 42 rounded additions
+    !> of dt); the run is bitwise the one without a callback. A nonzero return stops
+    !> gran_step after the step reported.
+    subroutine test_progress()
+        real(c_double), parameter :: dt = 2d-4
+        type(gran_system_t) :: sys, plain
+        type(progress_log_t), target :: log
+        type(gran_progress_t) :: last
+        real(c_double) :: x(3, 2), y(3, 2), ket, ker
+        integer :: st, k
+        character(len=300) :: msg
+        call make_closing_pair(sys)
+        call make_closing_pair(plain)
+        log%calls = 0
+        log%stop_at = 0
+        msg = ''
+        call gran_set_progress_callback(sys, progress_callback, 0, c_loc(log), st, msg)
+        call expect_err(st, GRAN_ERR_INVALID, msg, 'every', 'progress: every = 0')
+        call gran_set_progress_callback(sys, progress_callback, 10, c_loc(log))
+        call gran_step(sys, 35)
+        call gran_step(sys, 7)
+        call gran_step(plain, 42)
+        call expect(log%calls == 6, 'progress: 6 reports')
+        call expect(all(log%reports(1:6)%step == [10, 20, 30, 35, 40, 42]) .and. &
+            all(log%reports(1:6)%call_step == [10, 20, 30, 35, 5, 7]) .and. &
+            all(log%reports(1:6)%call_steps == [35, 35, 35, 35, 7, 7]), &
+            'progress: after every 10th step and each call''s last')
+        call expect(all([(abs(log%reports(k)%time - log%reports(k)%step * dt) < 1d-15, &
+            k = 1, 6)]) .and. all(log%reports(1:6)%particle_steps_per_second >= 0), &
+            'progress: time = step dt, speed >= 0')
+        last = log%reports(6)
+        call gran_get_energy(sys, ket, ker)
+        call expect(last%time == gran_current_time(sys) .and. last%kinetic == ket + ker .and. &
+            last%contacts == 1 .and. gran_contact_count(sys) == 1, &
+            'progress: the last report is the final state')
+        call gran_get_positions(sys, x)
+        call gran_get_positions(plain, y)
+        call expect(all(x == y), 'progress: the run is unchanged')
+        log%stop_at = log%calls + 2
+        msg = ''
+        call gran_step(sys, 100, stat=st, errmsg=msg)
+        call expect_err(st, GRAN_ERR_CALLBACK, msg, 'progress callback', 'progress: stops step')
+        call expect(gran_current_step(sys) == 60, 'progress: stopped after the step reported')
+        call gran_set_progress_callback(sys)
+        call gran_step(sys, 10)
+        call expect(log%calls == 8, 'progress: removed')
+        call gran_destroy(sys)
+        call gran_destroy(plain)
+    end subroutine test_progress
+
+    subroutine make_closing_pair(sys)
+        type(gran_system_t), intent(out) :: sys
+        call gran_create(sys)
+        call gran_set_box(sys, [-5d0, -5d0, -5d0], [5d0, 5d0, 5d0], [.false., .false., .false.])
+        call gran_set_timestep(sys, 2d-4)
+        call gran_set_pair_style(sys, GRAN_HOOKE, 1d4, 20d0, 0d0, 1)
+        call gran_add_particles(sys, reshape([-0.501d0, 0d0, 0d0, 0.501d0, 0d0, 0d0], [3, 2]), &
+            [r0, r0], [1d0, 1d0], v=reshape([1d0, 0d0, 0d0, -1d0, 0d0, 0d0], [3, 2]))
+    end subroutine make_closing_pair
+
 end program test_gran
 
 !> The post-force callback of test_external_and_callback: user points to integer(c_int)
@@ -793,3 +1060,23 @@ function push_callback(sys, user) bind(c) result(r)
     call gran_add_forces(gran_callback_system(sys), reshape([0.4d0, 0d0, 0d0], [3, 1]), stat=st)
     r = merge(1_c_int, 0_c_int, st /= GRAN_OK .or. state(1) == state(2))
 end function push_callback
+
+!> The progress callback of test_progress: user points to a progress_log_t; records the
+!> report, and asks to stop at report stop_at.
+function progress_callback(progress, user) bind(c) result(r)
+    use, intrinsic :: iso_c_binding
+    use gran
+    implicit none
+    type(gran_progress_t), intent(in) :: progress
+    type(c_ptr), value :: user
+    integer(c_int) :: r
+    type, bind(c) :: progress_log_t ! as in the program
+        integer(c_int) :: calls, stop_at
+        type(gran_progress_t) :: reports(8)
+    end type progress_log_t
+    type(progress_log_t), pointer :: log
+    call c_f_pointer(user, log)
+    log%calls = log%calls + 1
+    if (log%calls <= size(log%reports)) log%reports(log%calls) = progress
+    r = merge(1_c_int, 0_c_int, log%calls == log%stop_at)
+end function progress_callback

@@ -15,6 +15,8 @@ import sys
 import tempfile
 import unittest
 import weakref
+import xml.etree.ElementTree as ET
+from pathlib import Path
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.normpath(os.path.join(HERE, "..", ".."))
@@ -438,12 +440,15 @@ class TestStructLayout(unittest.TestCase):
         self.assertEqual(ctypes.sizeof(_lib.gran_energy), 14 * 8)
         self.assertEqual(gran.Contact._fields[:5], ("i", "j", "kind", "sliding", "overlap"))
         self.assertEqual(gran.EnergyBudget._fields[-1], "balance_error")
+        self.assertEqual(gran.Progress._fields, ("step", "call_step", "call_steps", "time",
+                                                 "kinetic", "contacts",
+                                                 "particle_steps_per_second"))
 
     @unittest.skipUnless(shutil.which("cc"), "needs a C compiler")
     def test_offsets_match_the_header(self):
         # a C program built against include/gran.h prints every field's offset
         want, lines = [], []
-        for struct in (_lib.gran_contact, _lib.gran_energy):
+        for struct in (_lib.gran_contact, _lib.gran_energy, _lib.gran_progress):
             c = struct.__name__
             want.append("%s sizeof %d" % (c, ctypes.sizeof(struct)))
             lines.append('printf("%s sizeof %%zu\\n", sizeof(struct %s));' % (c, c))
@@ -985,11 +990,12 @@ class TestCheckpoints(_GranCase):
             calls[0] += 1
         with _free() as s:
             s.set_post_force_callback(count)
+            s.set_progress_callback(count)
             s.step(2)
-            self.assertEqual(calls[0], 3)  # the setup evaluation and two steps
+            self.assertEqual(calls[0], 5)  # the setup evaluation and two steps, two reports
             with gran.System.load_bytes(s.save_bytes()) as t:
                 t.step(2)
-            self.assertEqual(calls[0], 3)
+            self.assertEqual(calls[0], 5)
 
     def test_bad_checkpoints(self):
         # A failed load raises with the message of the empty system it made (then freed).
@@ -1034,6 +1040,286 @@ class TestCheckpoints(_GranCase):
         s.close()
         with self.assertRaises(gran.ClosedSystemError):
             s.save_bytes()
+
+
+# Three spheres of a LAMMPS data file, their lines out of id order (ids 7, 3, 5), with
+# velocities. Line 11 is the first atom.
+DATA = """LAMMPS data file: three spheres
+
+3 atoms
+2 atom types
+0 4 xlo xhi
+0 4 ylo yhi
+0 6 zlo zhi
+
+Atoms # sphere
+
+7 2 1.0 1.5 1 1 1
+3 1 0.8 2.0 3 1 1
+5 1 1.0 1.0 1 3 2
+
+Velocities
+
+3 0.1 0 0 0 0 0
+5 0 0.2 0 0 0 0
+7 0 0 -0.3 0 0 0.5
+"""
+
+
+class TestInputOutput(_GranCase):
+    """The file formats are checked against LAMMPS in tests/test_io.c; here, the binding's
+    calls: what they read and write, parsed back independently, and their errors."""
+
+    def setUp(self):
+        self.dir = tempfile.mkdtemp()
+        self.addCleanup(shutil.rmtree, self.dir)
+
+    def _file(self, name, text):
+        path = os.path.join(self.dir, name)
+        with open(path, "w") as f:
+            f.write(text)
+        return path
+
+    def _read(self):
+        """A System read from DATA, then a fourth sphere added that has no LAMMPS id."""
+        s = gran.System()
+        self.assertEqual(s.read_lammps_data(Path(self._file("three.data", DATA))), 3)
+        s.add_particles([[3, 3, 4]], R, RHO)
+        s.set_timestep(1e-3)
+        s.set_pair_style("gran/hooke", 1e4, 10.0, 0.5)
+        return s
+
+    def test_read_lammps_data(self):
+        # Added in ascending LAMMPS id order (3, 5, 7), each a sphere of radius d/2 and
+        # mass density pi/6 d^3 (1e-15: the order of LAMMPS's product may round the last
+        # bit differently from this one), positions and velocities as written.
+        with self._read() as s:
+            self.assertEqual(s.count, 4)
+            self.assertEqual(_vec(s.lammps_ids), [3, 5, 7, -1])
+            self.assertEqual(_vec(s.types), [1, 1, 2, 0])
+            self.assertEqual([s.find_lammps_id(k) for k in (3, 5, 7)], [0, 1, 2])
+            self.assertEqual(_rows(s.positions)[:3], [[3, 1, 1], [1, 3, 2], [1, 1, 1]])
+            self.assertEqual(_vec(s.radii), [0.4, 0.5, 0.5, R])
+            for got, (d, rho) in zip(_vec(s.masses), ((0.8, 2.0), (1.0, 1.0), (1.0, 1.5))):
+                self.assertAlmostEqual(got / (rho * math.pi / 6 * d ** 3), 1.0, delta=1e-15)
+            self.assertEqual(_rows(s.velocities)[:3], [[0.1, 0, 0], [0, 0.2, 0], [0, 0, -0.3]])
+            self.assertEqual(_rows(s.omegas)[:3], [[0, 0, 0], [0, 0, 0], [0, 0, 0.5]])
+            for missing in (4, -1):  # not held, and the id of a sphere that has none
+                self.assertGranError(lambda: s.find_lammps_id(missing), RANGE, "lammps_id")
+            # a second read of the same ids is refused and adds nothing
+            again = os.path.join(self.dir, "three.data")
+            self.assertGranError(lambda: s.read_lammps_data(again), STATE,
+                                 "LAMMPS id 3 is already held")
+            self.assertEqual(s.count, 4)
+
+    def test_bad_data_files(self):
+        # Malformed content: ERR_FORMAT naming the file, the line and the field (as in
+        # docs/io.md: "'run.data', line 212: diameter = 0 ..."); nothing is added.
+        lines = DATA.split("\n")
+        for k, bad, needle in ((12, "3 1 0.8 x 3 1 1", "density"),
+                               (13, "5 1 0 1.0 1 3 2", "diameter")):
+            path = self._file("bad%d.data" % k, "\n".join(lines[:k - 1] + [bad] + lines[k:]))
+            with gran.System() as s:
+                self.assertGranError(lambda: s.read_lammps_data(path.encode()), FORMAT,
+                                     "'%s', line %d: %s" % (path, k, needle))
+                self.assertEqual(s.count, 0)
+        with gran.System() as s:
+            missing = os.path.join(self.dir, "missing.data")
+            self.assertGranError(lambda: s.read_lammps_data(missing), IO, missing)
+            for call, error in ((lambda: s.read_lammps_data(3), TypeError),
+                                (lambda: s.read_lammps_data("a\0b"), ValueError),
+                                (lambda: s.find_lammps_id(1.0), TypeError)):
+                with self.assertRaises(error):
+                    call()
+        with self.assertRaises(gran.ClosedSystemError):
+            s.read_lammps_data(missing)
+
+    def test_lammps_dump(self):
+        # One frame per call, its numbers the getters' to the bit (%.17g reads back
+        # exactly); ids are the LAMMPS ids, and libgran id + 1 (4) for the added sphere.
+        # Gravity makes the forces nonzero. Appending adds a frame, the first unchanged.
+        path = os.path.join(self.dir, "run.dump")
+        with self._read() as s:
+            s.set_gravity([0, 0, -1])
+            s.step(2)
+            s.write_lammps_dump(Path(path))
+            with open(path) as f:
+                first = f.read().splitlines()
+            self.assertEqual(first[:9], ["ITEM: TIMESTEP", "2", "ITEM: NUMBER OF ATOMS", "4",
+                                         "ITEM: BOX BOUNDS ff ff ff", "0 4", "0 4", "0 6",
+                                         "ITEM: ATOMS id type radius x y z vx vy vz "
+                                         "omegax omegay omegaz fx fy fz"])
+            self.assertEqual(len(first), 13)
+            want = zip([3, 5, 7, 4], _vec(s.types), _vec(s.radii), _rows(s.positions),
+                       _rows(s.velocities), _rows(s.omegas), _rows(s.forces))
+            for line, (lid, typ, rad, x, v, w, f) in zip(first[9:], want):
+                fields = line.split()
+                self.assertEqual([int(c) for c in fields[:2]], [lid, typ])
+                self.assertEqual([float(c) for c in fields[2:]], [rad] + x + v + w + f)
+                self.assertLess(f[2], 0.0)
+            s.step(1)
+            s.write_lammps_dump(os.fsencode(path), append=True)
+            with open(path) as f:
+                both = f.read().splitlines()
+            self.assertEqual(both[:13], first)
+            self.assertEqual(both[13:15], ["ITEM: TIMESTEP", "3"])
+            self.assertEqual(len(both), 26)
+            self.assertGranError(lambda: s.write_lammps_dump(path, append=2), INVALID, "append")
+            nowhere = os.path.join(self.dir, "no", "run.dump")
+            self.assertGranError(lambda: s.write_lammps_dump(nowhere), IO, nowhere)
+            self.assertEqual(sorted(os.listdir(self.dir)), ["run.dump", "three.data"])
+        with gran.System() as s:
+            self.assertGranError(lambda: s.write_lammps_dump(path), STATE, "box")
+
+    @staticmethod
+    def _vtk_arrays(path):
+        """The Piece of a .vtp file and its DataArrays by name, as (type, components,
+        values)."""
+        root = ET.parse(path).getroot()
+        assert (root.tag, root.get("type")) == ("VTKFile", "PolyData"), root.attrib
+        piece = root.find("PolyData/Piece")
+        arrays = {}
+        for a in piece.iter("DataArray"):
+            number = int if a.get("type").startswith("Int") else float
+            arrays[a.get("Name")] = (a.get("type"), int(a.get("NumberOfComponents")),
+                                     [number(c) for c in a.text.split()])
+        return piece, arrays
+
+    def test_vtk(self):
+        # Point data in id order, the getters' numbers to the bit.
+        path = os.path.join(self.dir, "run.vtp")
+        with self._read() as s:
+            s.step(2)
+            s.write_vtk(Path(path))
+            piece, arrays = self._vtk_arrays(path)
+            self.assertEqual((piece.get("NumberOfPoints"), piece.get("NumberOfVerts")),
+                             ("4", "4"))
+            self.assertEqual(arrays["Points"], ("Float64", 3, _vec(s.positions)))
+            self.assertEqual(arrays["id"], ("Int64", 1, [0, 1, 2, 3]))
+            self.assertEqual(arrays["type"], ("Int32", 1, [1, 1, 2, 0]))
+            self.assertEqual(arrays["radius"], ("Float64", 1, _vec(s.radii)))
+            for name, got in (("velocity", s.velocities), ("angular_velocity", s.omegas),
+                              ("force", s.forces)):
+                self.assertEqual(arrays[name], ("Float64", 3, _vec(got)), name)
+            nowhere = os.path.join(self.dir, "no", "run.vtp")
+            self.assertGranError(lambda: s.write_vtk(nowhere), IO, nowhere)
+
+    def test_vtk_walls(self):
+        # A floor clipped to the box is the box's bottom face: one quad, wall id 0.
+        path = os.path.join(self.dir, "walls.vtp")
+        lo, hi = [0, 0, 0], [4, 4, 6]
+        with self._read() as s:
+            s.add_wall_plane(2, 0.0, 1)
+            s.write_vtk_walls(path, lo, hi)
+            piece, arrays = self._vtk_arrays(path)
+            self.assertEqual((piece.get("NumberOfPoints"), piece.get("NumberOfPolys")),
+                             ("4", "1"))
+            self.assertEqual(arrays["wall"], ("Int32", 1, [0]))
+            points = arrays["Points"][2]
+            self.assertEqual(sorted(points[k:k + 3] for k in range(0, 12, 3)),
+                             [[0, 0, 0], [0, 4, 0], [4, 0, 0], [4, 4, 0]])
+            self.assertEqual(arrays["offsets"][2], [4])
+            self.assertGranError(lambda: s.write_vtk_walls(path, lo, [4, 0, 6]), INVALID,
+                                 "hi[1]")
+            self.assertGranError(lambda: s.write_vtk_walls(path, [0, 0, float("nan")], hi),
+                                 INVALID, "lo[2]")
+            with self.assertRaises(ValueError):
+                s.write_vtk_walls(path, lo, [4, 4])
+            with self.assertRaises(TypeError):
+                s.write_vtk_walls(None, lo, hi)
+
+
+class TestProgress(_GranCase):
+    @staticmethod
+    def _pair():
+        """Two spheres 0.002 apart closing at 2: in contact from step 6 (dt = tc / 80)."""
+        s = gran.System()
+        s.set_box([-5, -5, -5], [5, 5, 5])
+        s.set_timestep(2e-4)
+        s.set_pair_style("gran/hooke", 1e4, 20.0, 0.0)
+        s.add_particles([[-0.501, 0, 0], [0.501, 0, 0]], R, RHO, v=[1, 0, 0, -1, 0, 0])
+        return s
+
+    def test_reports(self):
+        # Reported after steps 10, 20, 30 and the call's last (35), then 40 and 42 (the
+        # next call's last); each report agrees with the getters at that moment, and the
+        # run is bitwise the one without a callback.
+        reports = []
+        with self._pair() as s, self._pair() as plain:
+            def record(p):
+                self.assertIsInstance(p, gran.Progress)
+                reports.append((p.step, p.call_step, p.call_steps))
+                self.assertEqual((p.step, p.time, p.kinetic, p.contacts),
+                                 (s.current_step, s.time, sum(s.energy), s.contact_count))
+                self.assertGreaterEqual(p.particle_steps_per_second, 0.0)
+            s.set_progress_callback(record, 10)
+            gc.collect()  # only the System refers to the thunk
+            s.step(35)
+            s.step(7)
+            plain.step(42)
+            self.assertEqual(reports, [(10, 10, 35), (20, 20, 35), (30, 30, 35), (35, 35, 35),
+                                       (40, 5, 7), (42, 7, 7)])
+            self.assertEqual(s.contact_count, 1)
+            for name in ("positions", "velocities", "omegas", "forces"):
+                self.assertEqual(_vec(getattr(s, name)), _vec(getattr(plain, name)), name)
+            s.set_progress_callback(None)
+            s.step(10)
+            self.assertEqual(len(reports), 6)
+        s = self._pair()
+        s.set_progress_callback(lambda p: None)
+        ref = weakref.ref(s)
+        del s
+        self.assertIsNone(ref())  # the thunk does not keep the System alive
+
+    def test_stop_and_exception(self):
+        # A true return stops step() after the step reported, with ERR_CALLBACK; an
+        # exception stops it likewise and is raised from step(), as is a refused change.
+        class Boom(Exception):
+            pass
+        err = Boom("from the progress callback")
+
+        def raise_it(_):
+            raise err
+        with self._pair() as s:
+            s.set_progress_callback(lambda p: p.call_step == 6, 3)
+            self.assertGranError(lambda: s.step(100), gran.Status.ERR_CALLBACK,
+                                 "progress callback")
+            self.assertEqual(s.current_step, 6)
+            s.set_progress_callback(raise_it, 4)
+            with self.assertRaises(Boom) as cm:
+                s.step(100)
+            self.assertIs(cm.exception, err)
+            self.assertEqual(s.current_step, 8)
+            s.set_progress_callback(lambda p: s.set_timestep(1e-4), 5)
+            self.assertGranError(lambda: s.step(100), STATE, "callback")
+            self.assertEqual(s.current_step, 10)
+            s.set_progress_callback(lambda p: s.close())
+            with self.assertRaises(gran.GranError) as cm:
+                s.step(1)
+            self.assertIn("close", str(cm.exception))
+            self.assertFalse(s.closed)
+
+    def test_no_forces_after_a_step(self):
+        # gran_add_forces belongs to the post-force callback: added after a complete step,
+        # forces would act in the next step's first half kick, and gran.h says of the
+        # progress callback that "calls that change the system return GRAN_ERR_STATE".
+        with self._pair() as s, self._pair() as plain:
+            s.set_progress_callback(lambda p: s.add_forces([[1, 0, 0]] * 2), 2)
+            self.assertGranError(lambda: s.step(5), STATE, "callback")
+            self.assertEqual(s.current_step, 2)
+            plain.step(2)
+            self.assertEqual(_vec(s.forces), _vec(plain.forces))
+
+    def test_bad_arguments(self):
+        with self._pair() as s:
+            self.assertGranError(lambda: s.set_progress_callback(print, 0), INVALID, "every")
+            for call in (lambda: s.set_progress_callback(42),
+                         lambda: s.set_progress_callback(print, 2.0)):
+                with self.assertRaises(TypeError):
+                    call()
+            s.step(3)  # the failures installed nothing
+            self.assertEqual(s.current_step, 3)
+
 
 if __name__ == "__main__":
     unittest.main()

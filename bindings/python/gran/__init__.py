@@ -15,8 +15,10 @@ Vectors are 3 values per particle in ascending id order. With NumPy installed, g
 return arrays of shape (n, 3) or (n,); without it, flat ``array.array`` objects.
 Any non-OK status from the C library raises :class:`GranError`.
 
-Walls, random insertion, external forces and a post-force callback (for coupling),
-contact records, the energy budget, the stress tensor and checkpoints
+Walls, random insertion, external forces and a post-force callback (for coupling), a
+progress callback, contact records, the energy budget, the stress tensor, LAMMPS data
+files in and LAMMPS dumps and VTK files out (:meth:`System.read_lammps_data`,
+:meth:`System.write_lammps_dump`, :meth:`System.write_vtk`) and checkpoints
 (:meth:`System.save`, :meth:`System.load`) are methods of :class:`System`;
 axes are numbered 0 (x), 1 (y), 2 (z) and wall ids count up from 0, as in C.
 """
@@ -38,7 +40,7 @@ from . import _lib
 
 __all__ = [
     "GranError", "ClosedSystemError", "Status", "Model", "Energy", "ContactKind", "Contact",
-    "EnergyBudget", "WallMotion", "System",
+    "EnergyBudget", "WallMotion", "Progress", "System",
     "model_from_name", "model_name", "status_string", "library_version",
     "library_version_number", "library_path", "HAVE_NUMPY", "__version__",
 ]
@@ -119,6 +121,13 @@ EnergyBudget = namedtuple("EnergyBudget", [name for name, _ in _lib.gran_energy.
 #: A wall's displacement from where it was added and its velocity, from
 #: :meth:`System.wall_motion`.
 WallMotion = namedtuple("WallMotion", ["displacement", "velocity"])
+
+#: Where a run stands (struct gran_progress), given to the progress callback: ``step``
+#: (steps since creation), ``call_step`` and ``call_steps`` (steps done in and asked of
+#: the current :meth:`System.step`), ``time``, ``kinetic`` (translational plus rotational
+#: energy), ``contacts`` (pairs in contact) and ``particle_steps_per_second`` (speed since
+#: the previous report, or since the call began).
+Progress = namedtuple("Progress", [name for name, _ in _lib.gran_progress._fields_])
 
 
 def _decode(b: Optional[bytes]) -> str:
@@ -403,14 +412,20 @@ def _contact(c: "_lib.gran_contact") -> Contact:
     return rec._replace(kind=ContactKind(rec.kind), sliding=bool(rec.sliding))
 
 
-def _trampoline(system: "weakref.ref[System]", fn: Callable[["System"], Any]) -> Callable:
-    """The C post-force callback around *fn*: nothing may unwind through C, so an exception
-    is stored for System.step to re-raise, and the callback returns nonzero to stop."""
-    def call(_sys: Optional[int], _user: Optional[int]) -> int:
+def _progress(p: "_lib.gran_progress") -> Progress:
+    return Progress._make(getattr(p, name) for name in Progress._fields)
+
+
+def _trampoline(system: "weakref.ref[System]", fn: Callable[..., Any],
+                arguments: Callable[..., Tuple[Any, ...]]) -> Callable:
+    """A C callback around *fn*, called as fn(*arguments(system, *c_arguments)): nothing
+    may unwind through C, so an exception is stored for System.step to re-raise, and the
+    callback returns nonzero to stop."""
+    def call(*c_arguments: Any) -> int:
         s = system()  # alive: C calls back only from within s.step()
         s._in_callback = True
         try:
-            return 1 if fn(s) else 0
+            return 1 if fn(*arguments(s, *c_arguments)) else 0
         except BaseException as exc:
             s._callback_error = exc
             return 1
@@ -441,22 +456,23 @@ class System:
 
     def _adopt(self, handle: Optional[int]) -> None:
         self._h: Optional[int] = handle
-        self._post_force: Any = None  # the C thunk of the callback, kept alive here
+        self._post_force: Any = None  # the C thunks of the callbacks, kept alive here
+        self._progress: Any = None
         self._callback_error: Optional[BaseException] = None
         self._in_callback = False
 
     # -- lifecycle ----------------------------------------------------------------------
     def close(self) -> None:
         """Destroy the underlying system (gran_destroy). Idempotent. Not allowed from the
-        post-force callback (the system is being stepped)."""
+        post-force or progress callback (the system is being stepped)."""
         if getattr(self, "_in_callback", False):
             raise GranError(int(Status.ERR_STATE), "System.close",
-                            "cannot close a system from its post-force callback; return a "
-                            "true value from the callback to stop step() instead")
+                            "cannot close a system from its post-force or progress callback; "
+                            "return a true value from the callback to stop step() instead")
         h, self._h = getattr(self, "_h", None), None
         if h:
             _L.gran_destroy(h)
-        self._post_force = None
+        self._post_force = self._progress = None
 
     @property
     def closed(self) -> bool:
@@ -711,11 +727,64 @@ class System:
         self._check(fn(h, *args, ptr), name)
         return res
 
+    # -- input and output ---------------------------------------------------------------
+    def read_lammps_data(self, path: Union[str, bytes, "os.PathLike[Any]"]) -> int:
+        """Add the particles of a LAMMPS data file of atom style sphere (or granular),
+        all-or-nothing; returns how many were added. Each keeps its LAMMPS id
+        (:meth:`find_lammps_id`, :attr:`lammps_ids`) and type (:attr:`types`). Without a
+        box the header's bounds become it, no axis periodic; with one they must equal it.
+        Malformed content raises GranError (ERR_FORMAT) with the line number."""
+        h = self._handle("read_lammps_data")
+        added = c_size_t(0)
+        self._check(_L.gran_read_lammps_data(h, _path(path, "path"), byref(added)),
+                    "read_lammps_data")
+        return added.value
+
+    def find_lammps_id(self, lammps_id: int) -> int:
+        """The libgran id of the particle with this LAMMPS id (GranError ERR_RANGE if none
+        has it). Takes time proportional to the number of particles; for many, read
+        :attr:`lammps_ids` once."""
+        h = self._handle("find_lammps_id")
+        out = c_int64(-1)
+        self._check(_L.gran_find_lammps_id(h, _integer(lammps_id, "lammps_id"), byref(out)),
+                    "find_lammps_id")
+        return out.value
+
+    @property
+    def lammps_ids(self) -> Any:
+        """Every particle's LAMMPS id in id order (int64), -1 for particles that did not
+        come from a data file."""
+        return self._get(_L.gran_get_lammps_ids, "q", 1, "lammps_ids")
+
+    def write_lammps_dump(self, path: Union[str, bytes, "os.PathLike[Any]"],
+                          append: bool = False) -> None:
+        """Write the current state as one frame of a LAMMPS text dump (style custom: id type
+        radius x y z vx vy vz omegax omegay omegaz fx fy fz), replacing the file or, with
+        *append*, after the frames already in it. The id is the LAMMPS id of a particle
+        from a data file, else the libgran id + 1. Written atomically."""
+        h = self._handle("write_lammps_dump")
+        self._check(_L.gran_write_lammps_dump(h, _path(path, "path"), _flag(append, "append")),
+                    "write_lammps_dump")
+
+    def write_vtk(self, path: Union[str, bytes, "os.PathLike[Any]"]) -> None:
+        """Write the particles as VTK XML PolyData (.vtp, ASCII) with point data id, type,
+        radius, velocity, angular_velocity and force. Written atomically."""
+        h = self._handle("write_vtk")
+        self._check(_L.gran_write_vtk(h, _path(path, "path")), "write_vtk")
+
+    def write_vtk_walls(self, path: Union[str, bytes, "os.PathLike[Any]"], lo: ArrayLike,
+                        hi: ArrayLike) -> None:
+        """Write the walls, where they are now, as VTK XML PolyData (.vtp, ASCII) clipped to
+        the region [lo, hi] (3 values each, hi > lo); cell data ``wall`` is the wall id."""
+        h = self._handle("write_vtk_walls")
+        self._check(_L.gran_write_vtk_walls(h, _path(path, "path"), _three(lo, "lo"),
+                                            _three(hi, "hi")), "write_vtk_walls")
+
     # -- checkpoints --------------------------------------------------------------------
     def save(self, path: Union[str, bytes, "os.PathLike[Any]"]) -> None:
         """Save a checkpoint to *path*, atomically: written to a temporary file next to it,
         flushed and renamed over it. It holds everything that affects the future but the
-        post-force callback; a loaded system continues bit for bit."""
+        callbacks (post-force and progress); a loaded system continues bit for bit."""
         h = self._handle("save")
         self._check(_L.gran_save(h, _path(path, "path")), "save")
 
@@ -730,8 +799,8 @@ class System:
 
     @classmethod
     def load(cls, path: Union[str, bytes, "os.PathLike[Any]"]) -> "System":
-        """A new System from a checkpoint file (see :meth:`save`); without a post-force
-        callback, which is not saved. Raises GranError (ERR_IO, ERR_FORMAT) saying what
+        """A new System from a checkpoint file (see :meth:`save`); without callbacks,
+        which are not saved. Raises GranError (ERR_IO, ERR_FORMAT) saying what
         was wrong."""
         encoded = _path(path, "path")
         return cls._loaded(lambda out: _L.gran_load(encoded, out), "load")
@@ -912,6 +981,16 @@ class System:
         h = self._handle("clear_external")
         self._check(_L.gran_clear_external(h), "clear_external")
 
+    def _thunk(self, prototype: Any, fn: Optional[Callable[..., Any]],
+               arguments: Callable[..., Tuple[Any, ...]]) -> Any:
+        """The C function pointer of *prototype* that calls *fn* (NULL for None)."""
+        if fn is None:
+            return prototype()
+        if not callable(fn):
+            raise TypeError("fn must be callable or None, got %s" % type(fn).__name__)
+        # a weak reference: the System owns the thunk, which must not own the System
+        return prototype(_trampoline(weakref.ref(self), fn, arguments))
+
     def set_post_force_callback(self, fn: Optional[Callable[["System"], Any]]) -> None:
         """Call ``fn(system)`` after every force evaluation of :meth:`step`: once per step,
         and after the setup evaluation with which a step() after a change of state begins.
@@ -920,13 +999,7 @@ class System:
         current step with GranError (ERR_CALLBACK); an exception raised by fn ends it
         likewise, and step() raises that exception. None removes the callback."""
         h = self._handle("set_post_force_callback")
-        if fn is None:
-            thunk = _lib.POST_FORCE_FN()  # NULL
-        elif not callable(fn):
-            raise TypeError("fn must be callable or None, got %s" % type(fn).__name__)
-        else:
-            # a weak reference: the System owns the thunk, which must not own the System
-            thunk = _lib.POST_FORCE_FN(_trampoline(weakref.ref(self), fn))
+        thunk = self._thunk(_lib.POST_FORCE_FN, fn, lambda s, _sys, _user: (s,))
         self._check(_L.gran_set_post_force_callback(h, thunk, None), "set_post_force_callback")
         self._post_force = thunk  # C keeps only the pointer; freeing the thunk would crash
 
@@ -935,6 +1008,21 @@ class System:
         """From the post-force callback only: add forces and torques (3n values each in id
         order, or None) to the current force evaluation."""
         self._forces(_L.gran_add_forces, f, torque, "add_forces")
+
+    def set_progress_callback(self, fn: Optional[Callable[[Progress], Any]],
+                              every: int = 1) -> None:
+        """Call ``fn(progress)``, *progress* a :class:`Progress`, after each step whose
+        number (:attr:`current_step`) is a multiple of *every* (>= 1) and after the last
+        step of each :meth:`step` call, for progress bars and thermo tables. Inside it the
+        getters may be used; calls that change the system raise GranError (ERR_STATE).
+        A true return value ends step() with GranError (ERR_CALLBACK); an exception raised
+        by fn ends it likewise, and step() raises that exception. It does not change the
+        results of a run. None removes the callback."""
+        h = self._handle("set_progress_callback")
+        n = _integer(every, "every")
+        thunk = self._thunk(_lib.PROGRESS_FN, fn, lambda _s, p, _user: (_progress(p.contents),))
+        self._check(_L.gran_set_progress_callback(h, thunk, n, None), "set_progress_callback")
+        self._progress = thunk  # kept alive as the post-force thunk is
 
     # -- contacts, energy budget, stress ------------------------------------------------
     def track_contacts(self, on: bool = True) -> None:

@@ -56,6 +56,17 @@ class gran_energy(Structure):
         "balance_error")]
 
 
+class gran_progress(Structure):
+    """struct gran_progress: what a progress callback is told (C layout)."""
+    _fields_ = [
+        ("step", c_int64), ("call_step", c_int64), ("call_steps", c_int64), ("time", c_double),
+        ("kinetic", c_double), ("contacts", c_size_t), ("particle_steps_per_second", c_double),
+    ]
+
+
+#: gran_progress_fn: int (*)(const gran_progress *progress, void *user).
+PROGRESS_FN = CFUNCTYPE(c_int, POINTER(gran_progress), c_void_p)
+
 # gran.h documents gran_contact as 248 bytes without padding; gran_energy is 14 doubles.
 assert ctypes.sizeof(gran_contact) == 248, ctypes.sizeof(gran_contact)
 assert ctypes.sizeof(gran_energy) == 14 * 8, ctypes.sizeof(gran_energy)
@@ -106,6 +117,13 @@ PROTOTYPES = {
     "gran_get_energy": (_status, [_sys_p, _c_double_p, _c_double_p]),
     "gran_contact_count": (c_size_t, [_sys_p]),
     "gran_neighbor_count": (c_size_t, [_sys_p]),
+    # input and output
+    "gran_read_lammps_data": (_status, [_sys_p, c_char_p, _c_size_p]),
+    "gran_find_lammps_id": (_status, [_sys_p, c_int64, _c_int64_p]),
+    "gran_get_lammps_ids": (_status, [_sys_p, _c_int64_p, c_size_t]),
+    "gran_write_lammps_dump": (_status, [_sys_p, c_char_p, c_int]),
+    "gran_write_vtk": (_status, [_sys_p, c_char_p]),
+    "gran_write_vtk_walls": (_status, [_sys_p, c_char_p, _c_double_p, _c_double_p]),
     # checkpoints
     "gran_save": (_status, [_sys_p, c_char_p]),
     "gran_load": (_status, [c_char_p, POINTER(c_void_p)]),
@@ -136,6 +154,7 @@ PROTOTYPES = {
     "gran_clear_external": (_status, [_sys_p]),
     "gran_set_post_force_callback": (_status, [_sys_p, POST_FORCE_FN, c_void_p]),
     "gran_add_forces": (_status, [_sys_p, _c_double_p, _c_double_p, c_size_t]),
+    "gran_set_progress_callback": (_status, [_sys_p, PROGRESS_FN, c_int64, c_void_p]),
     # contacts, energy budget, stress
     "gran_track_contacts": (_status, [_sys_p, c_int]),
     "gran_get_contacts": (_status, [_sys_p, POINTER(gran_contact), c_size_t, _c_size_p]),
