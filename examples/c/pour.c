@@ -38,6 +38,23 @@ static double uniform(uint64_t *state, double lo, double hi) {
 }
 
 /* Wall-clock seconds. */
+/* What the thermo rows keep: the latest and the largest kinetic energy. */
+typedef struct {
+    double kinetic, peak;
+} thermo;
+
+/* A LAMMPS-like thermo row, with how much of the run is done. */
+static int print_row(const gran_progress *p, void *user) {
+    thermo *t = user;
+    t->kinetic = p->kinetic;
+    if (p->kinetic > t->peak) t->peak = p->kinetic;
+    printf("%8ld %8.2f %15.6g %9lu %17.3g %5.1f%%\n", (long)p->step, p->time, p->kinetic,
+           (unsigned long)p->contacts, p->particle_steps_per_second,
+           100.0 * (double)p->call_step / (double)p->call_steps);
+    fflush(stdout);
+    return 0;
+}
+
 static double seconds(void) {
     struct timespec t;
     clock_gettime(CLOCK_MONOTONIC, &t);
@@ -117,24 +134,16 @@ int main(int argc, char **argv) {
     printf("dt = %g = t_c/%.0f (shortest contact time t_c = %.3g), %ld steps\n", dt,
            t_c / dt, t_c, (long)(ROWS * chunk));
     printf("particle-steps/s counts all %d particles, frozen ones included\n\n", NTOTAL);
-    printf("%8s %8s %15s %9s %17s\n", "step", "time", "kinetic energy", "contacts",
-           "particle-steps/s");
+    printf("%8s %8s %15s %9s %17s %6s\n", "step", "time", "kinetic energy", "contacts",
+           "particle-steps/s", "done");
 
-    double ke = 0.0, ke_peak = 0.0, busy = 0.0;
-    for (int row = 0; row < ROWS; ++row) {
-        const double start = seconds();
-        CHECK(gran_step(sys, chunk));
-        const double wall = seconds() - start;
-        busy += wall;
-
-        double ke_trans, ke_rot;
-        CHECK(gran_get_energy(sys, &ke_trans, &ke_rot));
-        ke = ke_trans + ke_rot;
-        if (ke > ke_peak) ke_peak = ke;
-        printf("%8ld %8.2f %15.6g %9lu %17.3g\n", (long)gran_current_step(sys),
-               gran_current_time(sys), ke, (unsigned long)gran_contact_count(sys),
-               NTOTAL * (double)chunk / wall);
-    }
+    /* one call for the whole run; the progress callback prints a thermo row every chunk */
+    thermo t = {0.0, 0.0};
+    const double start = seconds();
+    CHECK(gran_set_progress_callback(sys, print_row, chunk, &t));
+    CHECK(gran_step(sys, ROWS * chunk));
+    const double busy = seconds() - start;
+    const double ke = t.kinetic, ke_peak = t.peak;
 
     /* read the positions back: the height of the settled pile */
     CHECK(gran_get_positions(sys, x, NTOTAL));
