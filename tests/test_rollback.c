@@ -61,6 +61,30 @@ static void test_refused_setup_keeps_history(void **state) {
     gran_destroy(b);
 }
 
+/* A step refused as unstable leaves a system that can be inspected, saved and loaded,
+ * and the message names the particle and the step: here a particle given a speed that
+ * would carry it past skin/2 (0.05) in one step of 1e-4. */
+static void test_unstable_run_can_be_saved(void **state) {
+    (void)state;
+    gran_system *sys = sliding_pair();
+    const double v[6] = {0, 0, 0, 600.0, 0, 0}; /* 0.06 per step */
+    assert_ok(gran_set_velocities(sys, v, 2), sys);
+    const gran_status st = gran_step(sys, 100);
+    assert_int_equal(st, GRAN_ERR_UNSTABLE);
+    assert_non_null(strstr(gran_last_error(sys), "particle 1"));
+    assert_non_null(strstr(gran_last_error(sys), "step"));
+    size_t size = 0;
+    assert_ok(gran_save_buffer(sys, NULL, 0, &size), sys);
+    void *bytes = malloc(size);
+    assert_ok(gran_save_buffer(sys, bytes, size, &size), sys);
+    gran_system *loaded = NULL;
+    assert_ok(gran_load_buffer(bytes, size, &loaded), loaded);
+    assert_systems_identical(sys, loaded);
+    free(bytes);
+    gran_destroy(sys);
+    gran_destroy(loaded);
+}
+
 /* A box whose length overflows would make every distance NaN: refused. */
 static void test_box_length_overflow_is_refused(void **state) {
     (void)state;
@@ -141,6 +165,7 @@ int main(void) {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_refused_setup_keeps_forces_per_id),
         cmocka_unit_test(test_refused_setup_keeps_history),
+        cmocka_unit_test(test_unstable_run_can_be_saved),
         cmocka_unit_test(test_box_length_overflow_is_refused),
         cmocka_unit_test(test_mass_out_of_range_is_refused),
         cmocka_unit_test(test_huge_count_is_refused_before_reading),
