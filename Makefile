@@ -5,6 +5,7 @@
 #   make sanitize   the C tests built with AddressSanitizer and UBSan (any report fails)
 #   make tsan       systems stepped in parallel threads, under ThreadSanitizer
 #   make fuzz       libFuzzer targets, FUZZ_SECONDS each (default 60), with ASan and UBSan
+#   make results    docs/results.md from the test suites' own output
 #   make demo       pour a few thousand particles onto a rough bed
 #   make examples   the hopper and drum examples
 #   make bench      chute-flow benchmark
@@ -48,7 +49,7 @@ RPATH := -Wl,-rpath,$(CURDIR)/lib
 TESTS := $(patsubst tests/%.c,build/tests/%,$(wildcard tests/test_*.c))
 TEST_SUPPORT := tests/support.h
 
-.PHONY: all check memcheck sanitize tsan fuzz deps-fuzz soak demo examples bench docs install clean deps-test deps-docs header-check symbols-check \
+.PHONY: all check memcheck sanitize tsan fuzz deps-fuzz soak results demo examples bench docs install clean deps-test deps-docs header-check symbols-check \
     python-check fortran-check cross-check install-python
 
 all: $(STATIC) $(SHARED)
@@ -190,6 +191,10 @@ fuzz: $(addprefix build/fuzz/,$(FUZZ_TARGETS))
 	    -print_final_stats=1 found-$$t ../../fuzz/corpus/$$t > $$t.log 2>&1); status=$$?; \
 	  grep -E '^(Done|stat::number_of_executed_units|stat::new_units_added)' build/fuzz/$$t.log; \
 	  if [ $$status -ne 0 ]; then tail -40 build/fuzz/$$t.log; exit 1; fi; done
+
+# The measured values behind docs/results.md are the suites' own printed output.
+results: $(TESTS)
+	$(PYTHON) tools/results.py build/tests docs/results.md
 
 # The instrumented objects are kept between runs.
 .SECONDARY: $(SAN_OBJS) $(TSAN_OBJS) $(FUZZ_OBJS)
