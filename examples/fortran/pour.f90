@@ -8,9 +8,38 @@
 ! With FILE, the final state is written there: one line per particle in id order,
 ! "x y z vx vy vz", each formatted as C's "%.17g", separated by one space.
 ! Reduced units: grain diameter about 1, density 1, gravity 1.
+! The thermo table is printed by the progress callback, which keeps the latest and the
+! largest kinetic energy in the record it is given.
+module pour_thermo
+    use, intrinsic :: iso_c_binding
+    use, intrinsic :: iso_fortran_env, only: output_unit
+    use gran
+    implicit none
+    type, bind(c) :: thermo_t
+        real(c_double) :: kinetic, peak
+    end type thermo_t
+contains
+    function print_row(progress, user) bind(c) result(r)
+        type(gran_progress_t), intent(in) :: progress
+        type(c_ptr), value :: user
+        integer(c_int) :: r
+        type(thermo_t), pointer :: t
+        call c_f_pointer(user, t)
+        t%kinetic = progress%kinetic
+        t%peak = max(t%peak, progress%kinetic)
+        write (*, '(i8,1x,f8.2,1x,es15.6,1x,i9,1x,es17.3,1x,f5.1,a)') progress%step, &
+            progress%time, progress%kinetic, progress%contacts, &
+            progress%particle_steps_per_second, &
+            100 * real(progress%call_step, c_double) / real(progress%call_steps, c_double), '%'
+        flush (output_unit)
+        r = 0
+    end function print_row
+end module pour_thermo
+
 program pour
     use, intrinsic :: iso_c_binding
     use gran
+    use pour_thermo
     implicit none
 
     integer, parameter :: dp = c_double, i8 = c_int64_t
@@ -33,8 +62,9 @@ program pour
     real(dp), allocatable :: x(:, :), v(:, :), radius(:), density(:)
     integer(i8), allocatable :: ids(:)
     integer(i8) :: rng, chunk, t0, t1, rate
-    real(dp) :: meff, t_c, ke, ke_peak, busy, wall, ke_trans, ke_rot, ztop
-    integer :: i, j, k, a, n, b, row, g, u
+    real(dp) :: meff, t_c, ke, ke_peak, busy, ztop
+    integer :: i, j, k, a, n, b, g, u
+    type(thermo_t), target :: thermo
     character(len=256) :: fname
 
     meff = 0.5_dp * (4.0_dp / 3.0_dp * pi * 0.45_dp * 0.45_dp * 0.45_dp)
@@ -91,24 +121,18 @@ program pour
     write (*, '(a,es9.3,a,i0,a,es9.3,a,i0,a)') 'dt = ', dt, ' = t_c/', nint(t_c / dt), &
         ' (shortest contact time t_c = ', t_c, '), ', ROWS * chunk, ' steps'
     write (*, '(a,i0,a)') 'particle-steps/s counts all ', NTOTAL, ' particles, frozen ones included'
-    write (*, '(/,a8,1x,a8,1x,a15,1x,a9,1x,a17)') 'step', 'time', 'kinetic energy', 'contacts', &
-        'particle-steps/s'
+    write (*, '(/,a8,1x,a8,1x,a15,1x,a9,1x,a17,1x,a6)') 'step', 'time', 'kinetic energy', &
+        'contacts', 'particle-steps/s', 'done'
 
-    ke = 0
-    ke_peak = 0
-    busy = 0
-    do row = 1, ROWS
-        call system_clock(t0, rate)
-        call gran_step(sys, chunk)
-        call system_clock(t1)
-        wall = real(t1 - t0, dp) / real(rate, dp)
-        busy = busy + wall
-        call gran_get_energy(sys, ke_trans, ke_rot)
-        ke = ke_trans + ke_rot
-        if (ke > ke_peak) ke_peak = ke
-        write (*, '(i8,1x,f8.2,1x,es15.6,1x,i9,1x,es17.3)') gran_current_step(sys), &
-            gran_current_time(sys), ke, gran_contact_count(sys), NTOTAL * real(chunk, dp) / wall
-    end do
+    ! one call for the whole run; the progress callback prints a thermo row every chunk
+    thermo = thermo_t(0, 0)
+    call gran_set_progress_callback(sys, print_row, int(chunk), c_loc(thermo))
+    call system_clock(t0, rate)
+    call gran_step(sys, ROWS * chunk)
+    call system_clock(t1)
+    busy = real(t1 - t0, dp) / real(rate, dp)
+    ke = thermo%kinetic
+    ke_peak = thermo%peak
 
     ! read the positions back: the height of the settled pile
     call gran_get_positions(sys, x)

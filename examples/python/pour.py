@@ -88,18 +88,23 @@ def main() -> int:
         print("dt = %g = t_c/%.0f (shortest contact time t_c = %.3g), %d steps"
               % (dt, t_c / dt, t_c, ROWS * chunk))
         print("particle-steps/s counts all %d particles, frozen ones included\n" % NTOTAL)
-        print("%8s %8s %15s %9s %17s" % ("step", "time", "kinetic energy", "contacts",
-                                         "particle-steps/s"))
-        ke = ke_peak = busy = 0.0
-        for _ in range(ROWS):
-            start = time.perf_counter()
-            s.step(chunk)
-            wall = time.perf_counter() - start
-            busy += wall
-            ke = sum(s.energy)
-            ke_peak = max(ke_peak, ke)
-            print("%8d %8.2f %15.6g %9d %17.3g" % (s.current_step, s.time, ke, s.contact_count,
-                                                   NTOTAL * chunk / wall), flush=True)
+        print("%8s %8s %15s %9s %17s %6s" % ("step", "time", "kinetic energy", "contacts",
+                                             "particle-steps/s", "done"))
+        # one call for the whole run; the progress callback prints a thermo row every chunk
+        thermo = {"ke": 0.0, "peak": 0.0}
+
+        def row(p):
+            thermo["ke"] = p.kinetic
+            thermo["peak"] = max(thermo["peak"], p.kinetic)
+            print("%8d %8.2f %15.6g %9d %17.3g %5.1f%%" % (
+                p.step, p.time, p.kinetic, p.contacts, p.particle_steps_per_second,
+                100.0 * p.call_step / p.call_steps), flush=True)
+
+        s.set_progress_callback(row, chunk)
+        start = time.perf_counter()
+        s.step(ROWS * chunk)
+        busy = time.perf_counter() - start
+        ke, ke_peak = thermo["ke"], thermo["peak"]
 
         pos, vel = list(s.positions), list(s.velocities)   # flat or rows, both work below
         flat = lambda a: [c for row in a for c in row] if a and hasattr(a[0], "__len__") else a
