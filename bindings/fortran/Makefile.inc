@@ -56,7 +56,7 @@ build/tests/fortran/test_legacy: tests/fortran/test_legacy.f $(F_MOD) $(F_LIB) $
 
 build/examples/pour_fortran: examples/fortran/pour.f90 $(F_MOD) $(F_LIB) $(SHARED)
 	@mkdir -p $(dir $@)
-	$(FC) $(FFLAGS) $(F_STRICT) -ffp-contract=off -I$(F_DIR) $< -o $@ $(F_LINK)
+	$(FC) $(FFLAGS) $(F_STRICT) -ffp-contract=off -I$(F_DIR) -J $(dir $@) $< -o $@ $(F_LINK)
 
 fortran-check: $(F_TESTS) build/examples/pour_fortran
 	@status=0; for t in $(F_TESTS); do echo "== $$t"; \
