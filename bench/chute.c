@@ -15,9 +15,6 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
-#ifdef __GLIBC__
-#include <malloc.h>
-#endif
 
 #include "gran.h"
 
@@ -283,12 +280,6 @@ static double lammps_reference(const state *s) {
 }
 
 int main(void) {
-#ifdef __GLIBC__
-    /* Large blocks straight from and back to the kernel: glibc's adaptive threshold would
-       otherwise keep freed lists in the heap, and the peak would depend on the order of
-       earlier frees rather than on what the library holds. */
-    mallopt(M_MMAP_THRESHOLD, 64 * 1024);
-#endif
     state s;
     if (!load(&s)) {
         build_cache();
