@@ -37,7 +37,10 @@ CFLAGS ?= $(OPT) -g
 GRAN_CXXFLAGS := -std=c++17 -fPIC -fvisibility=hidden -fvisibility-inlines-hidden \
     -ffp-contract=off -fno-math-errno -Wall -Wextra -Wshadow -Iinclude $(ARCH)
 TEST_CFLAGS := -std=c99 -pedantic -Wall -Wextra -Werror -Iinclude -ffp-contract=off
-LDLIBS_CXX := -lstdc++ -lm
+# OpenMP threads within a system (gran_set_threads); OPENMP= builds without them.
+OPENMP ?= -fopenmp
+OPENMP_LIBS := $(if $(OPENMP),-lgomp,)
+LDLIBS_CXX := -lstdc++ -lm $(OPENMP_LIBS)
 
 SRCS := $(wildcard src/*.cpp)
 OBJS := $(SRCS:src/%.cpp=build/obj/%.o)
@@ -56,7 +59,7 @@ all: $(STATIC) $(SHARED)
 
 build/obj/%.o: src/%.cpp $(wildcard src/*.hpp) include/gran.h
 	@mkdir -p $(dir $@)
-	$(CXX) $(CXXFLAGS) $(GRAN_CXXFLAGS) -MMD -c $< -o $@
+	$(CXX) $(CXXFLAGS) $(GRAN_CXXFLAGS) $(OPENMP) -MMD -c $< -o $@
 
 $(STATIC): $(OBJS)
 	@mkdir -p lib
@@ -65,7 +68,7 @@ $(STATIC): $(OBJS)
 
 $(SHARED): $(OBJS) src/gran.map
 	@mkdir -p lib
-	$(CXX) -shared -Wl,-soname,$(SONAME) -Wl,--no-undefined -Wl,--version-script,src/gran.map -o $@ $(OBJS) -lm
+	$(CXX) -shared -Wl,-soname,$(SONAME) -Wl,--no-undefined -Wl,--version-script,src/gran.map -o $@ $(OBJS) $(OPENMP) -lm
 	ln -sf libgran.so.$(VERSION) lib/$(SONAME)
 	ln -sf $(SONAME) lib/libgran.so
 
@@ -141,11 +144,11 @@ SAN_TESTS := $(patsubst build/tests/%,build/sanitize/tests/%,$(filter-out build/
 
 build/sanitize/obj/%.o: src/%.cpp $(wildcard src/*.hpp) include/gran.h
 	@mkdir -p $(dir $@)
-	$(CXX) -O1 -g $(SANITIZE) $(GRAN_CXXFLAGS) -c $< -o $@
+	$(CXX) -O1 -g $(SANITIZE) $(GRAN_CXXFLAGS) $(OPENMP) -c $< -o $@
 
 build/sanitize/tests/%: tests/%.c $(TEST_SUPPORT) include/gran.h $(SAN_OBJS) | deps-test
 	@mkdir -p $(dir $@)
-	$(CC) -O1 -g $(SANITIZE) $(TEST_CFLAGS) -pthread $< $(SAN_OBJS) -o $@ -lcmocka -lstdc++ -lm
+	$(CC) -O1 -g $(SANITIZE) $(TEST_CFLAGS) -pthread $< $(SAN_OBJS) -o $@ -lcmocka $(LDLIBS_CXX)
 
 sanitize: $(SAN_TESTS)
 	@status=0; for t in $(SAN_TESTS); do echo "== sanitized $$t"; \
@@ -249,7 +252,7 @@ install: all fortran
 	ln -sf libgran.so.$(VERSION) $(DESTDIR)$(LIBDIR)/$(SONAME)
 	ln -sf $(SONAME) $(DESTDIR)$(LIBDIR)/libgran.so
 	sed -e 's|@PREFIX@|$(PREFIX)|' -e 's|@LIBDIR@|$(LIBDIR)|' -e 's|@INCLUDEDIR@|$(INCLUDEDIR)|' \
-	    -e 's|@VERSION@|$(VERSION)|' gran.pc.in > $(DESTDIR)$(LIBDIR)/pkgconfig/gran.pc
+	    -e 's|@VERSION@|$(VERSION)|' -e 's|@OPENMP_LIBS@|$(OPENMP_LIBS)|' gran.pc.in > $(DESTDIR)$(LIBDIR)/pkgconfig/gran.pc
 	install -m 644 $(F_MOD) $(DESTDIR)$(INCLUDEDIR)/gran.mod
 	install -m 644 $(F_LIB) $(DESTDIR)$(LIBDIR)/libgran_fortran.a
 

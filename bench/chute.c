@@ -291,6 +291,7 @@ int main(void) {
     const double reference = lammps_reference(&s);
     const double baseline = proc_status_bytes("VmRSS:");
     gran_system *sys = make_chute(&s, 26.0, 1e-4, 50.0);
+    if (getenv("GRAN_BENCH_THREADS")) check(gran_set_threads(sys, atoi(getenv("GRAN_BENCH_THREADS"))), sys, "threads");
     const size_t n = s.n;
     release(&s);
     check(gran_step(sys, 100), sys, "warm-up"); /* contact history forms again */

@@ -254,14 +254,22 @@ GRAN_API gran_status gran_model_from_name(const char *name, gran_model *out);
 GRAN_API const char *gran_model_name(gran_model model);
 
 /**
- * @brief Set the number of threads used inside this system.
+ * @brief Set the number of threads that step this system (default 1).
  *
- * This build is single-threaded: only 1 is accepted. Results never depend on it.
+ * The force evaluation, the integration and the neighbor search run on up to
+ * @p nthreads OpenMP threads, started by the calling thread for this system alone.
+ * Results are bit for bit the same for any thread count: each particle's force is
+ * summed in an order fixed by the particles alone, each contact's history is written
+ * by one thread, and no floating-point sum depends on scheduling. The count is not part
+ * of a checkpoint: a loaded system starts with 1. A build without OpenMP accepts only 1.
+ * Contact tracking (gran_track_contacts()) and the setup evaluation of a gran_step() call
+ * run their pair loop on one thread, in the same order.
  * @param[in,out] sys      The system.
- * @param[in]      nthreads Number of threads, >= 1.
+ * @param[in]      nthreads Number of threads, 1 to 256.
  * @return ::GRAN_OK on success.
  * @retval GRAN_ERR_INVALID NULL handle or @p nthreads < 1.
- * @retval GRAN_ERR_RANGE   More threads than this build supports.
+ * @retval GRAN_ERR_RANGE   More threads than this build supports (256, or 1 without
+ *                          OpenMP).
  */
 GRAN_API gran_status gran_set_threads(gran_system *sys, int nthreads);
 

@@ -275,9 +275,12 @@ gran_status gran_set_threads(gran_system *sys, int nthreads) {
         sys->sys.require_mutable();
         if (nthreads < 1)
             fail(GRAN_ERR_INVALID, "nthreads = " + std::to_string(nthreads) + " must be >= 1");
-        if (nthreads > 1)
-            fail(GRAN_ERR_RANGE, "nthreads = " + std::to_string(nthreads) +
-                                     ": this build of libgran is single-threaded; pass 1");
+        const size_t most = gran::supported_threads();
+        if (static_cast<size_t>(nthreads) > most)
+            fail(GRAN_ERR_RANGE, "nthreads = " + std::to_string(nthreads) + " exceeds the " +
+                                     std::to_string(most) + " this build of libgran supports" +
+                                     (most == 1 ? " (it was built without OpenMP)" : ""));
+        sys->sys.set_threads(static_cast<size_t>(nthreads));
     });
 }
 

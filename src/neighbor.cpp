@@ -259,17 +259,4 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     std::vector<CarriedHistory>().swap(carried_);
 }
 
-bool NeighborList::needs_rebuild(const Particles &p, double skin) const {
-    if (xhold_.size() != p.x.size()) return true;
-    const double trigger = 0.25 * skin * skin;
-    const size_t n = p.size();
-    for (size_t i = 0; i < n; ++i) {
-        const double dx = p.x[3 * i] - xhold_[3 * i];
-        const double dy = p.x[3 * i + 1] - xhold_[3 * i + 1];
-        const double dz = p.x[3 * i + 2] - xhold_[3 * i + 2];
-        if (dx * dx + dy * dy + dz * dz > trigger) return true;
-    }
-    return false;
-}
-
 } // namespace gran

@@ -45,8 +45,11 @@ public:
     // a storage order with good locality for the search and the force loop.
     static std::vector<uint32_t> cell_order(const Particles &p, const Box &box);
 
-    // Whether any particle moved more than skin/2 since the last build.
-    bool needs_rebuild(const Particles &p, double skin) const;
+    // Positions at the last build, 3 per particle, or null when they are not those of
+    // p's particles: a rebuild is due once any particle has moved skin/2 from them.
+    const double *held_positions(const Particles &p) const {
+        return xhold_.size() == p.x.size() && !xhold_.empty() ? xhold_.data() : nullptr;
+    }
 
     // Throws GRAN_ERR_STATE when a periodic axis is shorter than three cells.
     static void check_box(const Particles &p, const Box &box, double skin);

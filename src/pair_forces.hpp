@@ -1,4 +1,11 @@
 // The loop over listed pairs that applies the contact law to the touching ones.
+//
+// Rows (particles in storage order) are split into blocks whose size depends only on
+// the number of particles. Even blocks are evaluated first, in parallel, then odd
+// ones. A block writes forces to its own particles and the next block's; the share of
+// a partner further on (rare: storage is in spatial order) is spilled and applied
+// after all blocks, in block order. Each particle's force is thus summed in the same
+// order for any thread count, and each pair's history is written by its row's block.
 #pragma once
 
 #include <cstddef>
@@ -8,44 +15,134 @@
 
 #include "contact.hpp"
 #include "neighbor.hpp"
+#include "parallel.hpp"
 #include "particles.hpp"
 #include "tracking.hpp"
 
 namespace gran {
 
-// Sum the forces and torques of all touching pairs into p.force and p.torque, and
-// erase the history of pairs that have come apart; returns the number of contacts.
-// With saved, the history of every pair the evaluation changes is recorded there
-// first, so that the change can be undone.
-// The kernel is a template so that each model's loop is compiled without per-pair
-// branching on the model. (A branch-free pass that first marks touching pairs was
-// measured slower: the touching test predicts well.) With Track, every contact is
-// recorded in the tracker as well.
-template <gran_model M, bool Track = false>
-inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams kp,
-                          std::vector<SavedHistory> *saved, Tracker *tracker = nullptr,
-                          const LawConstants *constants = nullptr) {
-    const double *x = p.x.data(), *v = p.v.data(), *w = p.omega.data();
-    const double *radius = p.radius.data(), *mass = p.mass.data();
-    const unsigned char *frozen = p.frozen.data();
-    double *f = p.force.data(), *t = p.torque.data();
-    const uint32_t *entries = list.entries();
-    double *history = list.history();
-    unsigned char *history_set = list.history_set();
-    size_t contacts = 0;
-    // Local copies: the flag stores below go through unsigned char, which may alias
-    // anything, so the compiler would otherwise reload these from the list each time.
-    const uint32_t *row_start = list.row_starts();
-    const size_t rows = list.rows();
-    double shift[27][3];
-    for (uint32_t c = 0; c < 27; ++c)
-        for (int k = 0; k < 3; ++k) shift[c][k] = list.shift(c)[k];
+// The share of a contact for a partner j beyond the block's reach: subtracted from
+// j's force and torque after all blocks.
+struct Spill {
+    uint32_t j;
+    double force[3], torque[3];
+};
 
-    for (size_t i = 0; i < rows; ++i) {
+// The fixed split of rows into blocks: block b holds rows [begin(b), end(b)).
+struct RowBlocks {
+    size_t rows, size;
+    // Large enough that the rows of a block span more than a pair's reach in storage
+    // order in most systems, small enough to give two threads 16 blocks a phase.
+    explicit RowBlocks(size_t n) : rows(n), size(std::max<size_t>(512, (n + 31) / 32)) {}
+    size_t count() const { return (rows + size - 1) / size; }
+    size_t begin(size_t b) const { return b * size; }
+    size_t end(size_t b) const { return std::min(rows, (b + 1) * size); }
+};
+
+// What one evaluation reads and writes, gathered once.
+struct PairArrays {
+    const Particles *particles;
+    const double *x, *v, *w, *radius, *mass;
+    const unsigned char *frozen;
+    double *f, *t;
+    const uint32_t *entries, *row_start;
+    double *history;
+    unsigned char *history_set;
+    double shift[27][3];
+
+    PairArrays(Particles &p, NeighborList &list)
+        : particles(&p), x(p.x.data()), v(p.v.data()), w(p.omega.data()), radius(p.radius.data()),
+          mass(p.mass.data()), frozen(p.frozen.data()), f(p.force.data()), t(p.torque.data()),
+          entries(list.entries()), row_start(list.row_starts()), history(list.history()),
+          history_set(list.history_set()) {
+        for (uint32_t c = 0; c < 27; ++c)
+            for (int k = 0; k < 3; ++k) shift[c][k] = list.shift(c)[k];
+    }
+};
+
+// What a block's evaluation writes besides forces.
+struct BlockOutput {
+    size_t direct_end;          // partners below it are written directly, others spilled
+    std::vector<Spill> *spill;
+    std::vector<SavedHistory> *saved;
+    Tracker *tracker;
+    const LawConstants *constants;
+};
+
+// A touching pair (i, j) of list entry e, del = xi - xj(image), rsq = |del|^2: the contact
+// law, and its force and torque added to i and j (or spilled). Kept out of line, so that
+// the scan over the many open pairs stays a short loop with its values in registers.
+template <gran_model M, bool Track>
+[[gnu::noinline]] void touching_pair(const PairArrays &a, const KernelParams &kp, const BlockOutput &out,
+                                     size_t i, uint32_t j, size_t e, const double del[3], double rsq) {
+    const double radi = a.radius[i], radj = a.radius[j];
+    double *shear = M == GRAN_HOOKE ? nullptr : &a.history[3 * e];
+    SavedHistory before;
+    if constexpr (M != GRAN_HOOKE) {
+        if (out.saved) before = {e, {shear[0], shear[1], shear[2]}, a.history_set[e]};
+        a.history_set[e] = 1;
+    }
+    const double *mass = a.mass;
+    double meff = mass[i] * mass[j] / (mass[i] + mass[j]);
+    if (a.frozen[i]) meff = mass[j];
+    if (a.frozen[j]) meff = mass[i];
+
+    double fij[3], tor[3];
+    ContactParts parts;
+    contact_force<M, Body::particle, Track>(kp, del, rsq, radi, radj, &a.v[3 * i], &a.v[3 * j],
+                                            &a.w[3 * i], &a.w[3 * j], meff, shear, fij, tor, &parts);
+    if constexpr (Track)
+        out.tracker->add_pair(*a.particles, i, j, del, std::sqrt(rsq), fij, tor, shear, parts, *out.constants);
+    if constexpr (M != GRAN_HOOKE)
+        if (out.saved && !std::equal(shear, shear + 3, before.shear)) out.saved->push_back(before);
+    double *f = a.f, *t = a.t;
+    for (int k = 0; k < 3; ++k) {
+        f[3 * i + k] += fij[k];
+        t[3 * i + k] -= radi * tor[k];
+    }
+    if (j < out.direct_end) {
+        for (int k = 0; k < 3; ++k) {
+            f[3 * j + k] -= fij[k];
+            t[3 * j + k] -= radj * tor[k];
+        }
+    } else {
+        out.spill->push_back({j, {fij[0], fij[1], fij[2]}, {radj * tor[0], radj * tor[1], radj * tor[2]}});
+    }
+}
+
+// A listed pair that does not touch but still has history: its contact has opened,
+// and the history is erased.
+template <bool Track>
+[[gnu::noinline]] void opened_pair(const PairArrays &a, const BlockOutput &out, size_t e) {
+    double *shear = &a.history[3 * e];
+    if (out.saved) out.saved->push_back({e, {shear[0], shear[1], shear[2]}, 1});
+    if constexpr (Track) out.tracker->opened(shear, *out.constants);
+    shear[0] = shear[1] = shear[2] = 0.0;
+    a.history_set[e] = 0;
+}
+
+// The rows [begin, end): sums forces and torques of touching pairs into f and t (see
+// BlockOutput), and erases the history of pairs that have come apart; returns the
+// number of contacts. With saved, the history of every pair the evaluation changes is
+// recorded there first, so that the change can be undone. With Track, every contact
+// is recorded in the tracker as well. The kernel is a template so that each model's
+// loop is compiled without per-pair branching on the model. (A branch-free pass that
+// first marks touching pairs was measured slower: the touching test predicts well.)
+template <gran_model M, bool Track>
+inline size_t block_pairs(const PairArrays &a, const KernelParams kp, size_t begin, size_t end,
+                          const BlockOutput &out) {
+    // Locals, not members: the flag stores below go through unsigned char, which may
+    // alias anything, so the compiler would otherwise reload these each time.
+    const double *x = a.x, *radius = a.radius;
+    const uint32_t *entries = a.entries, *row_start = a.row_start;
+    const unsigned char *history_set = a.history_set;
+    size_t contacts = 0;
+
+    for (size_t i = begin; i < end; ++i) {
         const double xi[3] = {x[3 * i], x[3 * i + 1], x[3 * i + 2]};
         const double radi = radius[i];
-        const size_t end = row_start[i + 1];
-        for (size_t e = row_start[i]; e < end; ++e) {
+        const size_t row_end = row_start[i + 1];
+        for (size_t e = row_start[i]; e < row_end; ++e) {
             const uint32_t j = NeighborList::partner(entries[e]);
             const uint32_t code = NeighborList::shift_code(entries[e]);
             double del[3];
@@ -53,51 +150,59 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
                 for (int k = 0; k < 3; ++k) del[k] = xi[k] - x[3 * j + k];
             } else {
                 // j's periodic image, formed as LAMMPS forms a ghost's coordinates
-                const double *sh = shift[code];
+                const double *sh = a.shift[code];
                 for (int k = 0; k < 3; ++k) del[k] = xi[k] - (x[3 * j + k] + sh[k]);
             }
             const double rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
-            const double radj = radius[j];
-            const double radsum = radi + radj;
-            double *shear = M == GRAN_HOOKE ? nullptr : &history[3 * e];
-            if (rsq >= radsum * radsum) {
-                // the contact is open: its history is erased
-                if constexpr (M != GRAN_HOOKE) {
-                    if (history_set[e]) {
-                        if (saved) saved->push_back({e, {shear[0], shear[1], shear[2]}, 1});
-                        if constexpr (Track) tracker->opened(shear, *constants);
-                        shear[0] = shear[1] = shear[2] = 0.0;
-                        history_set[e] = 0;
-                    }
-                }
-                continue;
+            const double radsum = radi + radius[j];
+            if (rsq < radsum * radsum) {
+                touching_pair<M, Track>(a, kp, out, i, j, e, del, rsq);
+                ++contacts;
+            } else if (M != GRAN_HOOKE && history_set[e]) {
+                opened_pair<Track>(a, out, e);
             }
-            SavedHistory before;
-            if constexpr (M != GRAN_HOOKE) {
-                if (saved) before = {e, {shear[0], shear[1], shear[2]}, history_set[e]};
-                history_set[e] = 1;
-            }
-            double meff = mass[i] * mass[j] / (mass[i] + mass[j]);
-            if (frozen[i]) meff = mass[j];
-            if (frozen[j]) meff = mass[i];
-
-            double fij[3], tor[3];
-            ContactParts parts;
-            contact_force<M, Body::particle, Track>(kp, del, rsq, radi, radj, &v[3 * i], &v[3 * j],
-                                                    &w[3 * i], &w[3 * j], meff, shear, fij, tor,
-                                                    &parts);
-            if constexpr (Track)
-                tracker->add_pair(p, i, j, del, std::sqrt(rsq), fij, tor, shear, parts, *constants);
-            if constexpr (M != GRAN_HOOKE)
-                if (saved && !std::equal(shear, shear + 3, before.shear)) saved->push_back(before);
-            for (int k = 0; k < 3; ++k) {
-                f[3 * i + k] += fij[k];
-                t[3 * i + k] -= radi * tor[k];
-                f[3 * j + k] -= fij[k];
-                t[3 * j + k] -= radj * tor[k];
-            }
-            ++contacts;
         }
+    }
+    return contacts;
+}
+
+// Scratch kept between evaluations, so that stepping does not allocate.
+struct PairScratch {
+    std::vector<std::vector<Spill>> spills; // one per block
+    std::vector<size_t> contacts;           // one per block
+};
+
+// All rows, in the blocks' fixed order (see the top of this file), on up to threads
+// threads; returns the number of contacts. Saving history or tracking contacts runs on
+// one thread, in the same order.
+template <gran_model M, bool Track = false>
+inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams kp,
+                          std::vector<SavedHistory> *saved, PairScratch &scratch, size_t threads,
+                          Tracker *tracker = nullptr, const LawConstants *constants = nullptr) {
+    const PairArrays arrays(p, list);
+    const RowBlocks blocks(list.rows());
+    const size_t count = blocks.count();
+    scratch.spills.resize(count);
+    scratch.contacts.assign(count, 0);
+    if (saved || Track) threads = 1;
+    for (size_t phase = 0; phase < 2; ++phase) {
+        const size_t in_phase = (count + 1 - phase) / 2;
+        for_each_item(threads, in_phase, [&](size_t k) {
+            const size_t b = phase + 2 * k;
+            scratch.spills[b].clear();
+            const BlockOutput out{blocks.end(std::min(b + 1, count - 1)), &scratch.spills[b], saved,
+                                  tracker, constants};
+            scratch.contacts[b] = block_pairs<M, Track>(arrays, kp, blocks.begin(b), blocks.end(b), out);
+        });
+    }
+    size_t contacts = 0;
+    for (size_t b = 0; b < count; ++b) {
+        contacts += scratch.contacts[b];
+        for (const Spill &s : scratch.spills[b])
+            for (int k = 0; k < 3; ++k) {
+                p.force[3 * s.j + k] -= s.force[k];
+                p.torque[3 * s.j + k] -= s.torque[k];
+            }
     }
     return contacts;
 }

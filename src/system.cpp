@@ -259,41 +259,38 @@ void System::pair_dispatch(const KernelParams &kp, std::vector<SavedHistory> *sa
     Tracker *t = Track ? &tracker_ : nullptr;
     switch (law_.model) {
     case GRAN_HOOKE:
-        contacts_ = pair_forces<GRAN_HOOKE, Track>(p_, neighbors_, kp, saved, t, &constants);
+        contacts_ = pair_forces<GRAN_HOOKE, Track>(p_, neighbors_, kp, saved, pair_scratch_, threads_, t, &constants);
         break;
     case GRAN_HOOKE_HISTORY:
-        contacts_ = pair_forces<GRAN_HOOKE_HISTORY, Track>(p_, neighbors_, kp, saved, t, &constants);
+        contacts_ = pair_forces<GRAN_HOOKE_HISTORY, Track>(p_, neighbors_, kp, saved, pair_scratch_, threads_, t, &constants);
         break;
     case GRAN_HERTZ_HISTORY:
-        contacts_ = pair_forces<GRAN_HERTZ_HISTORY, Track>(p_, neighbors_, kp, saved, t, &constants);
+        contacts_ = pair_forces<GRAN_HERTZ_HISTORY, Track>(p_, neighbors_, kp, saved, pair_scratch_, threads_, t, &constants);
         break;
     case GRAN_HERTZIAN:
-        contacts_ = pair_forces<GRAN_HERTZIAN, Track>(p_, neighbors_, kp, saved, t, &constants);
+        contacts_ = pair_forces<GRAN_HERTZIAN, Track>(p_, neighbors_, kp, saved, pair_scratch_, threads_, t, &constants);
         break;
     }
 }
 
-int System::compute_forces(bool shear_update, std::vector<SavedHistory> *saved, double t) {
-    std::fill(p_.force.begin(), p_.force.end(), 0.0);
-    std::fill(p_.torque.begin(), p_.torque.end(), 0.0);
+int System::compute_forces(bool shear_update, std::vector<SavedHistory> *saved, double t,
+                           bool forces_zeroed, bool fields_in_kick) {
     const size_t n = p_.size();
+    if (!forces_zeroed)
+        for_chunks(threads_, n, [&](size_t, size_t begin, size_t end) {
+            std::fill(p_.force.begin() + 3 * begin, p_.force.begin() + 3 * end, 0.0);
+            std::fill(p_.torque.begin() + 3 * begin, p_.torque.begin() + 3 * end, 0.0);
+        });
     if (tracking_) tracker_.begin(n);
     const KernelParams kp = law_.kernel_params(dt_, shear_update);
     tracking_ ? pair_dispatch<true>(kp, saved) : pair_dispatch<false>(kp, saved);
-    // gravity after pair contacts (fix gravity), then held external forces; frozen
-    // particles report nothing (fix freeze)
-    const double *ext = p_.external.empty() ? nullptr : p_.external.data();
-    for (size_t i = 0; i < n; ++i)
-        for (int k = 0; k < 3; ++k) {
-            double total = p_.force[3 * i + k] + p_.mass[i] * gravity_[k];
-            double torque = p_.torque[3 * i + k];
-            if (ext) {
-                total += ext[6 * i + k];
-                torque += ext[6 * i + 3 + k];
-            }
-            p_.force[3 * i + k] = p_.frozen[i] ? 0.0 : total;
-            p_.torque[3 * i + k] = p_.frozen[i] ? 0.0 : torque;
-        }
+    if (fields_in_kick) return 0;
+    const FieldForces fields(p_, gravity_);
+    for_chunks(threads_, n, [&](size_t, size_t begin, size_t end) {
+        double *f = p_.force.data(), *tq = p_.torque.data();
+        for (size_t i = begin; i < end; ++i) fields.apply(i, &f[3 * i], &tq[3 * i]);
+    });
+    const double *ext = fields.external;
     if (ext && tracking_)
         for (size_t i = 0; i < n; ++i)
             for (int k = 0; k < 3; ++k) {
@@ -363,7 +360,7 @@ void System::setup() {
     std::vector<SavedHistory> saved;
     try {
         apply_pending_history();
-        if (const int verdict = compute_forces(false, &saved, time_))
+        if (const int verdict = compute_forces(false, &saved, time_, false, false))
             fail(GRAN_ERR_CALLBACK, "the post-force callback returned " + std::to_string(verdict) +
                                         " in the setup evaluation; no step was taken");
         check_stable();
@@ -399,12 +396,12 @@ void System::step(int64_t nsteps) {
     progress_step_ = step_;
     for (int64_t s = 0; s < nsteps; ++s) {
         if (tracking_) ledger_.half_kick(p_, verlet_, tracker_, dt_);
-        verlet_.initial(p_);
+        const bool moved_far = verlet_.initial(p_, neighbors_.held_positions(p_), 0.25 * skin_ * skin_, threads_);
         // Reordering on a fixed schedule, not at rebuilds, keeps the order of summation
         // independent of the skin (results are bitwise the same on open axes; on
         // periodic ones, wrapping only at rebuilds still rounds differently).
         const bool reorder = (step_ + 1) % kReorderEvery == 0;
-        if (reorder || neighbors_.needs_rebuild(p_, skin_)) {
+        if (reorder || moved_far) {
             try {
                 rebuild_neighbors(reorder);
             } catch (const std::bad_alloc &) {
@@ -419,13 +416,15 @@ void System::step(int64_t nsteps) {
                 throw;
             }
         }
-        const int verdict = compute_forces(true, nullptr, time_ + dt_);
+        const bool deferred = fields_in_kick();
+        const int verdict = compute_forces(true, nullptr, time_ + dt_, true, deferred);
         if (tracking_) {
             ledger_.evaluated(p_, box_, gravity_, tracker_, false, dt_);
             ledger_.half_kick(p_, verlet_, tracker_, dt_);
         }
         // the second half kick checks the next step's first one as it goes
-        const size_t unstable = verlet_.final(p_, 0.5 * skin_);
+        const FieldForces fields(p_, gravity_);
+        const size_t unstable = verlet_.final(p_, deferred ? &fields : nullptr, 0.5 * skin_, threads_);
         ++step_;
         time_ += dt_;
         if (verdict)

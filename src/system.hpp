@@ -13,6 +13,7 @@
 #include "contact.hpp"
 #include "integrator.hpp"
 #include "neighbor.hpp"
+#include "pair_forces.hpp"
 #include "particles.hpp"
 #include "tracking.hpp"
 #include "walls.hpp"
@@ -47,6 +48,9 @@ public:
     void set_omegas(const double *omega);
 
     void step(int64_t nsteps);
+    // Threads for stepping (1 to kMaxThreads); results do not depend on it.
+    void set_threads(size_t threads) { threads_ = threads; }
+    size_t threads() const { return threads_; }
 
     // Walls (see walls.hpp). Arguments are checked by the caller, ids by wall().
     size_t add_wall(const Wall &wall);
@@ -123,10 +127,16 @@ private:
     // Wrap, rebuild the list; with reorder, first put storage in cell order (the
     // setup evaluation always does, which also prepares the integrator).
     void rebuild_neighbors(bool reorder);
-    // Contact forces plus gravity and external forces at time t, from zero; with
-    // saved, history changed on the way is recorded there (see pair_forces). Then the
-    // callback; returns what it returned (0 without one).
-    int compute_forces(bool shear_update, std::vector<SavedHistory> *saved, double t);
+    // Contact forces plus gravity and external forces at time t, from zero (from forces
+    // already zeroed, when forces_zeroed); with saved, history changed on the way is
+    // recorded there (see pair_forces). Then walls and the callback; returns what the
+    // callback returned (0 without one). With fields_in_kick, only the contacts: the
+    // final kick adds the fields (see fields_in_kick()).
+    int compute_forces(bool shear_update, std::vector<SavedHistory> *saved, double t,
+                       bool forces_zeroed, bool fields_in_kick);
+    // Whether a step may leave gravity and external forces to the final kick, which
+    // saves a pass over the particles: when no wall, callback or tracking comes between.
+    bool fields_in_kick() const { return walls_.empty() && !callback_ && !tracking_; }
     template <bool Track> void pair_dispatch(const KernelParams &kp, std::vector<SavedHistory> *saved);
     // The setup evaluation with which a gran_step call begins after a change of
     // state; if it fails, everything it changed is put back.
@@ -149,6 +159,8 @@ private:
     ContactLaw law_;
     NeighborList neighbors_;
     VelocityVerlet verlet_;
+    size_t threads_ = 1;
+    PairScratch pair_scratch_;
     double dt_ = 0.0;
     double skin_ = 0.1;
     double gravity_[3] = {0, 0, 0};

@@ -1088,8 +1088,10 @@ static void test_set_threads(void **state) {
     assert_rejected(f, gran_set_threads(f->sys, -3), GRAN_ERR_INVALID, "nthreads", "-3");
     assert_rejected(f, gran_set_threads(f->sys, INT_MIN), GRAN_ERR_INVALID, "nthreads",
                     "-2147483648");
-    assert_rejected(f, gran_set_threads(f->sys, 2), GRAN_ERR_RANGE, "nthreads", "2");
-    assert_rejected(f, gran_set_threads(f->sys, 64), GRAN_ERR_RANGE, "nthreads", "64");
+    assert_rejected(f, gran_set_threads(f->sys, 257), GRAN_ERR_RANGE, "nthreads", "257");
+    assert_rejected(f, gran_set_threads(f->sys, INT_MAX), GRAN_ERR_RANGE, "nthreads", "256");
+    assert_ok(gran_set_threads(f->sys, 2), f->sys);
+    assert_ok(gran_set_threads(f->sys, 256), f->sys);
 }
 
 /* ------------------------------------------------------------------------------------ */

@@ -1,0 +1,37 @@
+// Forces that act on each particle alone, added after the contacts in this order:
+// gravity (fix gravity), then the held external forces; frozen particles report none
+// (fix freeze).
+#pragma once
+
+#include <cstddef>
+
+#include "particles.hpp"
+
+namespace gran {
+
+struct FieldForces {
+    double g[3];
+    const double *mass;
+    const double *external; // force and torque, 6 per particle, or null
+    const unsigned char *frozen;
+
+    FieldForces(const Particles &p, const double gravity[3])
+        : g{gravity[0], gravity[1], gravity[2]}, mass(p.mass.data()),
+          external(p.external.empty() ? nullptr : p.external.data()), frozen(p.frozen.data()) {}
+
+    // Complete particle i's force f and torque t (3 each) in place.
+    void apply(size_t i, double *f, double *t) const {
+        for (int k = 0; k < 3; ++k) {
+            double total = f[k] + mass[i] * g[k];
+            double torque = t[k];
+            if (external) {
+                total += external[6 * i + k];
+                torque += external[6 * i + 3 + k];
+            }
+            f[k] = frozen[i] ? 0.0 : total;
+            t[k] = frozen[i] ? 0.0 : torque;
+        }
+    }
+};
+
+} // namespace gran
