@@ -224,6 +224,10 @@ build/bench/chute: bench/chute.c include/gran.h $(STATIC)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) $(ARCH) -std=c99 -Wall -Wextra -Iinclude $< -o $@ $(STATIC) $(LDLIBS_CXX)
 
+build/bench/scaling: bench/scaling.c include/gran.h $(STATIC)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) $(ARCH) -std=c99 -Wall -Wextra -DGRAN_HAVE_THREADS -Iinclude $< -o $@ $(STATIC) $(LDLIBS_CXX)
+
 build/bench/soak: bench/soak.c include/gran.h $(STATIC)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) $(ARCH) -std=c99 -Wall -Wextra -Iinclude $< -o $@ $(STATIC) $(LDLIBS_CXX)
@@ -231,8 +235,9 @@ build/bench/soak: bench/soak.c include/gran.h $(STATIC)
 soak: build/bench/soak
 	./build/bench/soak
 
-bench: build/bench/chute
+bench: build/bench/chute build/bench/scaling
 	./build/bench/chute
+	./build/bench/scaling
 
 # ---- docs, install, clean ---------------------------------------------------------
 deps-docs:

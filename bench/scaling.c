@@ -1,0 +1,453 @@
+/* Scaling benchmark: how the cost per particle-step and the memory per particle grow
+ * with N, on a settled bed at rest (gran/hooke/history kn = 2e5, gamma_n = 50, xmu = 0.5,
+ * dampflag 0, dt = 1e-4, skin 0.1, gravity (0, 0, -1)).
+ *
+ * A tile of 8000 monodisperse spheres (d = 1), periodic in x and y (20 x 20) over a frozen
+ * rough base, is settled once and cached in build/bench/bed-tile.state. Each case then
+ * repeats the tile 1x1, 4x2, 8x8 and 16x8 times in x and y (8000 to 1,024,000 particles),
+ * warms up 100 steps and times 500 steps (200 above 64,000 particles) in blocks of 100.
+ * The bed stays at rest, so the neighbor list is built once, in the setup: the timed steps
+ * are force evaluation and integration only. Each case runs in a child process of its
+ * own, so that its memory figures do not depend on the cases before it.
+ * Targets, printed next to the figures and not enforced: the fastest-block cost varies by
+ * at most 1.3x across N, and the peak memory stays at most 300 bytes per particle at 1M.
+ *
+ * GRAN_SCALING_MAX=N runs only the cases of at most N particles (e.g. 64000 for a quick
+ * run). GRAN_BENCH_THREADS=T sets the threads inside each system, where the library
+ * supports it. */
+#define _POSIX_C_SOURCE 200809L
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "gran.h"
+
+enum {
+    TILE_NX = 20, TILE_NY = 20, LAYERS = 19, /* 20 x 20 x (19 + base) = 8000 per tile */
+    SETTLE_CHUNK = 2000, SETTLE_MAX = 40000, WARMUP_STEPS = 100, BLOCK_STEPS = 100
+};
+static const char *CACHE = "build/bench/bed-tile.state";
+/* z is open: the library's grid follows the particles along it, so its extent costs nothing */
+static const double ZLO = -2.0, ZHI = 30.0;
+/* settled: kinetic energy per particle this small against m g d = 0.52 */
+static const double SETTLED_KE = 1e-6;
+
+typedef struct {
+    size_t n;
+    double length[2]; /* the tile's periodic box in x and y, from lo = 0 */
+    double *x, *v, *omega;
+    unsigned char *frozen;
+} tile;
+
+typedef struct {
+    int tiles_x, tiles_y, timed_steps;
+} scale;
+
+static const scale CASES[] = {{1, 1, 500}, {4, 2, 500}, {8, 8, 200}, {16, 8, 200}};
+enum { NCASES = sizeof CASES / sizeof CASES[0] };
+
+/* What a measurement sends back from its child process. */
+typedef struct {
+    size_t n;
+    double contacts, neighbors, ke; /* per particle, after the timed steps */
+    double ns_total, ns_best;       /* per particle-step: all timed steps, fastest block */
+    double bytes_timed, bytes_setup; /* per particle, above the RSS before gran_create */
+    double baseline, peak_timed, peak_setup; /* bytes */
+} result;
+
+static void check(gran_status st, const gran_system *sys, const char *what) {
+    if (st != GRAN_OK) {
+        fprintf(stderr, "%s failed: %s: %s\n", what, gran_status_string(st), gran_last_error(sys));
+        exit(1);
+    }
+}
+
+static void *allocate_or_die(size_t bytes) {
+    void *p = malloc(bytes ? bytes : 1);
+    if (!p) {
+        fprintf(stderr, "out of memory (%zu bytes)\n", bytes);
+        exit(1);
+    }
+    return p;
+}
+
+static double now(void) {
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+
+/* Resident-set figures from /proc, in bytes (0 where unavailable). */
+static double proc_status_bytes(const char *key) {
+    FILE *f = fopen("/proc/self/status", "r");
+    char line[256];
+    double kb = 0;
+    if (!f) return 0;
+    while (fgets(line, sizeof line, f))
+        if (strncmp(line, key, strlen(key)) == 0) kb = atof(line + strlen(key) + 1);
+    fclose(f);
+    return kb * 1024.0;
+}
+
+static void reset_peak_rss(void) {
+    FILE *f = fopen("/proc/self/clear_refs", "w");
+    if (f) {
+        fputs("5", f);
+        fclose(f);
+    }
+}
+
+static void print_cpu_model(void) {
+    FILE *f = fopen("/proc/cpuinfo", "r");
+    char line[256];
+    const char *key = "model name";
+    while (f && fgets(line, sizeof line, f))
+        if (strncmp(line, key, strlen(key)) == 0) {
+            const char *colon = strchr(line, ':');
+            printf("CPU: %s", colon ? colon + 2 : line);
+            fclose(f);
+            return;
+        }
+    if (f) fclose(f);
+    printf("CPU: unknown\n");
+}
+
+static uint64_t rng = 2024;
+static double uniform(void) {
+    uint64_t z = (rng += 0x9e3779b97f4a7c15ULL);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    return (double)((z ^ (z >> 31)) >> 11) * (1.0 / 9007199254740992.0);
+}
+
+static void tile_allocate(tile *t, size_t n) {
+    t->n = n;
+    t->x = allocate_or_die(3 * n * sizeof(double));
+    t->v = allocate_or_die(3 * n * sizeof(double));
+    t->omega = allocate_or_die(3 * n * sizeof(double));
+    t->frozen = allocate_or_die(n);
+}
+
+static void tile_release(tile *t) {
+    free(t->x); free(t->v); free(t->omega); free(t->frozen);
+}
+
+/* An empty system of tiles_x x tiles_y tiles of a periodic cell of the given size. */
+static gran_system *make_bed(const double length[2], int tiles_x, int tiles_y, double dt,
+                             double gamma_n) {
+    gran_system *sys = NULL;
+    const int periodic[3] = {1, 1, 0};
+    const double lo[3] = {0.0, 0.0, ZLO}, hi[3] = {tiles_x * length[0], tiles_y * length[1], ZHI};
+    const double g[3] = {0.0, 0.0, -1.0};
+    check(gran_create(&sys), NULL, "gran_create");
+    check(gran_set_box(sys, lo, hi, periodic), sys, "gran_set_box");
+    check(gran_set_timestep(sys, dt), sys, "gran_set_timestep");
+    check(gran_set_skin(sys, 0.1), sys, "gran_set_skin");
+    check(gran_set_gravity(sys, g), sys, "gran_set_gravity");
+    check(gran_set_pair_style(sys, GRAN_HOOKE_HISTORY, 2e5, gamma_n, 0.5, 0), sys, "pair style");
+#ifdef GRAN_HAVE_THREADS
+    const char *threads = getenv("GRAN_BENCH_THREADS");
+    if (threads) check(gran_set_threads(sys, atoi(threads)), sys, "gran_set_threads");
+#endif
+    return sys;
+}
+
+/* The benchmark's own buffers for adding one tile: allocated and written before the
+ * baseline RSS is read, so that only the library's memory counts as the system's. */
+typedef struct {
+    double *x, *radius, *density;
+    int64_t *ids;
+} scratch;
+
+static scratch scratch_allocate(size_t n) {
+    scratch s;
+    s.x = allocate_or_die(3 * n * sizeof(double));
+    s.radius = allocate_or_die(n * sizeof(double));
+    s.density = allocate_or_die(n * sizeof(double));
+    s.ids = allocate_or_die(n * sizeof(int64_t));
+    memset(s.x, 0, 3 * n * sizeof(double));
+    memset(s.ids, 0, n * sizeof(int64_t));
+    for (size_t i = 0; i < n; ++i) {
+        s.radius[i] = 0.5;
+        s.density[i] = 1.0;
+    }
+    return s;
+}
+
+static void scratch_release(scratch *s) {
+    free(s->x); free(s->radius); free(s->density); free(s->ids);
+}
+
+/* Add the tile tiles_x x tiles_y times, one copy at a time, shifted by whole tiles. */
+static void add_tiles(gran_system *sys, const tile *t, int tiles_x, int tiles_y, scratch *s) {
+    for (int ty = 0; ty < tiles_y; ++ty)
+        for (int tx = 0; tx < tiles_x; ++tx) {
+            const double shift[3] = {tx * t->length[0], ty * t->length[1], 0.0};
+            for (size_t i = 0; i < 3 * t->n; ++i) s->x[i] = t->x[i] + shift[i % 3];
+            check(gran_add_particles(sys, t->n, s->x, t->v, t->omega, s->radius, s->density,
+                                     s->ids),
+                  sys, "gran_add_particles");
+            for (size_t i = 0; i < t->n; ++i)
+                if (t->frozen[i]) check(gran_set_frozen(sys, s->ids[i], 1), sys, "gran_set_frozen");
+        }
+}
+
+/* A rough frozen base (a square lattice with random heights) under square layers of
+ * free spheres with small random velocities, as in bench/chute.c. */
+static tile initial_lattice(void) {
+    tile t;
+    tile_allocate(&t, (size_t)TILE_NX * TILE_NY * (LAYERS + 1));
+    t.length[0] = TILE_NX;
+    t.length[1] = TILE_NY;
+    memset(t.v, 0, 3 * t.n * sizeof(double));
+    memset(t.omega, 0, 3 * t.n * sizeof(double));
+    size_t i = 0;
+    for (int k = 0; k <= LAYERS; ++k) {
+        /* each layer shifted at random, so that it falls into the hollows of the one below */
+        const double shift[2] = {uniform(), uniform()};
+        for (int j = 0; j < TILE_NY; ++j)
+            for (int l = 0; l < TILE_NX; ++l, ++i) {
+                t.x[3 * i] = l + 0.5 + (k ? shift[0] : 0.0);
+                t.x[3 * i + 1] = j + 0.5 + (k ? shift[1] : 0.0);
+                t.x[3 * i + 2] = k == 0 ? 0.4 * uniform() : 0.4 + k * 1.0;
+                t.frozen[i] = k == 0;
+                for (int d = 0; d < 3 && k > 0; ++d) t.v[3 * i + d] = 0.5 * (uniform() - 0.5);
+            }
+    }
+    return t;
+}
+
+/* The state of a one-tile system, positions wrapped into the tile. */
+static tile capture(const gran_system *sys, const double length[2]) {
+    tile t;
+    tile_allocate(&t, gran_count(sys));
+    t.length[0] = length[0];
+    t.length[1] = length[1];
+    check(gran_get_positions(sys, t.x, t.n), sys, "positions");
+    check(gran_get_velocities(sys, t.v, t.n), sys, "velocities");
+    check(gran_get_omegas(sys, t.omega, t.n), sys, "omegas");
+    for (size_t i = 0; i < t.n; ++i) {
+        int frozen;
+        check(gran_get_frozen(sys, (int64_t)i, &frozen), sys, "frozen");
+        t.frozen[i] = (unsigned char)frozen;
+    }
+    return t;
+}
+
+/* chute.c's cache format, with the tile's box size after the count. */
+static int load(tile *t) {
+    FILE *f = fopen(CACHE, "rb");
+    uint64_t n;
+    if (!f) return 0;
+    int ok = fread(&n, sizeof n, 1, f) == 1 && n > 0 && n < 100000000;
+    if (ok) {
+        tile_allocate(t, (size_t)n);
+        ok = fread(t->length, sizeof(double), 2, f) == 2 && isfinite(t->length[0]) &&
+             isfinite(t->length[1]) && t->length[0] > 0.0 && t->length[1] > 0.0 &&
+             fread(t->x, sizeof(double), 3 * n, f) == 3 * n &&
+             fread(t->v, sizeof(double), 3 * n, f) == 3 * n &&
+             fread(t->omega, sizeof(double), 3 * n, f) == 3 * n &&
+             fread(t->frozen, 1, n, f) == n;
+        if (!ok) tile_release(t);
+    }
+    fclose(f);
+    return ok;
+}
+
+static void save(const tile *t) {
+    FILE *f = fopen(CACHE, "wb");
+    uint64_t n = t->n;
+    if (!f) {
+        perror(CACHE);
+        return;
+    }
+    fwrite(&n, sizeof n, 1, f);
+    fwrite(t->length, sizeof(double), 2, f);
+    fwrite(t->x, sizeof(double), 3 * n, f);
+    fwrite(t->v, sizeof(double), 3 * n, f);
+    fwrite(t->omega, sizeof(double), 3 * n, f);
+    fwrite(t->frozen, 1, n, f);
+    fclose(f);
+}
+
+/* Settle the layers onto the base with heavy damping and a coarse step (only the packing
+ * matters), until the bed is at rest, and cache it. */
+static void build_tile(const void *unused, void *no_result) {
+    (void)unused;
+    (void)no_result;
+    tile lattice = initial_lattice();
+    gran_system *sys = make_bed(lattice.length, 1, 1, 2.5e-4, 500.0);
+    scratch s = scratch_allocate(lattice.n);
+    add_tiles(sys, &lattice, 1, 1, &s);
+    scratch_release(&s);
+    printf("building the settled tile once (cached in %s)\n", CACHE);
+    double ke = INFINITY;
+    while (ke > SETTLED_KE) {
+        if (gran_current_step(sys) >= SETTLE_MAX) {
+            fprintf(stderr, "the tile did not settle in %d steps\n", SETTLE_MAX);
+            exit(1);
+        }
+        double ket, ker;
+        check(gran_step(sys, SETTLE_CHUNK), sys, "settling");
+        check(gran_get_energy(sys, &ket, &ker), sys, "energy");
+        ke = (ket + ker) / (double)lattice.n;
+        printf("  step %6lld  KE/particle %9.3g  contacts/particle %.2f\n",
+               (long long)gran_current_step(sys), ke,
+               (double)gran_contact_count(sys) / (double)lattice.n);
+    }
+    tile settled = capture(sys, lattice.length);
+    gran_destroy(sys);
+    tile_release(&lattice);
+    save(&settled);
+    tile_release(&settled);
+}
+
+typedef struct {
+    const tile *t;
+    scale c;
+} job;
+
+/* One case, in its own process: the RSS before gran_create; the process's high-water
+ * mark through the warm-up (the setup: adding particles, the first neighbor build); and
+ * the high-water mark over the timed steps. glibc keeps most freed blocks resident, so
+ * the timed figure falls below the setup's only where the setup's largest transient
+ * blocks were mmapped and have been returned. */
+static void measure(const void *arg, void *out) {
+    const job *jb = arg;
+    result *r = out;
+    scratch s = scratch_allocate(jb->t->n);
+    r->baseline = proc_status_bytes("VmRSS:");
+    gran_system *sys = make_bed(jb->t->length, jb->c.tiles_x, jb->c.tiles_y, 1e-4, 50.0);
+    add_tiles(sys, jb->t, jb->c.tiles_x, jb->c.tiles_y, &s);
+    r->n = gran_count(sys);
+    check(gran_step(sys, WARMUP_STEPS), sys, "warm-up"); /* contact history forms again */
+    r->peak_setup = proc_status_bytes("VmHWM:");
+    reset_peak_rss();
+
+    /* the total, and the fastest block, the figure least disturbed by other load on a
+       shared machine */
+    double elapsed = 0.0, best = INFINITY;
+    for (int block = 0; block < jb->c.timed_steps / BLOCK_STEPS; ++block) {
+        const double t0 = now();
+        check(gran_step(sys, BLOCK_STEPS), sys, "timed run");
+        const double dt = now() - t0;
+        elapsed += dt;
+        if (dt < best) best = dt;
+    }
+    r->peak_timed = proc_status_bytes("VmHWM:");
+
+    const double n = (double)r->n;
+    r->contacts = (double)gran_contact_count(sys) / n;
+    r->neighbors = (double)gran_neighbor_count(sys) / n;
+    double ket, ker;
+    check(gran_get_energy(sys, &ket, &ker), sys, "energy");
+    r->ke = (ket + ker) / n;
+    r->ns_total = 1e9 * elapsed / (n * jb->c.timed_steps);
+    r->ns_best = 1e9 * best / (n * BLOCK_STEPS);
+    r->bytes_timed = (r->peak_timed - r->baseline) / n;
+    r->bytes_setup = (r->peak_setup - r->baseline) / n;
+    gran_destroy(sys);
+    scratch_release(&s);
+}
+
+/* Run work in a child process, which sends back size bytes of result through a pipe.
+ * Each system thus starts from a fresh heap and high-water mark: in one process, the
+ * memory glibc keeps after a system is destroyed (freed blocks, a raised mmap threshold)
+ * would be reused by the next and hide part of its footprint. Exits if the child fails. */
+static void in_child(void (*work)(const void *, void *), const void *arg, void *result,
+                     size_t size) {
+    int fd[2];
+    if (pipe(fd) != 0) {
+        perror("pipe");
+        exit(1);
+    }
+    fflush(stdout); /* or the child would print the parent's buffered output again */
+    const pid_t pid = fork();
+    if (pid < 0) {
+        perror("fork");
+        exit(1);
+    }
+    if (pid == 0) {
+        close(fd[0]);
+        work(arg, result);
+        const int sent = write(fd[1], result, size) == (ssize_t)size;
+        exit(sent ? 0 : 1);
+    }
+    close(fd[1]);
+    size_t got = 0;
+    while (got < size) {
+        const ssize_t k = read(fd[0], (char *)result + got, size - got);
+        if (k <= 0) break;
+        got += (size_t)k;
+    }
+    close(fd[0]);
+    int status;
+    if (waitpid(pid, &status, 0) != pid || !WIFEXITED(status) || WEXITSTATUS(status) != 0 ||
+        got != size)
+        exit(1); /* the child has said why */
+}
+
+int main(void) {
+    print_cpu_model();
+    const char *max_env = getenv("GRAN_SCALING_MAX");
+    const double max_n = max_env ? atof(max_env) : INFINITY;
+#ifdef GRAN_HAVE_THREADS
+    if (getenv("GRAN_BENCH_THREADS")) printf("threads: %s\n", getenv("GRAN_BENCH_THREADS"));
+#endif
+
+    tile t;
+    if (!load(&t)) {
+        const double t0 = now();
+        in_child(build_tile, NULL, NULL, 0);
+        printf("  built in %.1f s\n", now() - t0);
+        if (!load(&t)) {
+            fprintf(stderr, "cannot read back %s\n", CACHE);
+            return 1;
+        }
+    }
+
+    int runs = 0; /* the cases within GRAN_SCALING_MAX, the smallest first */
+    while (runs < NCASES && (double)t.n * CASES[runs].tiles_x * CASES[runs].tiles_y <= max_n) ++runs;
+    if (runs == 0) {
+        fprintf(stderr, "GRAN_SCALING_MAX=%s leaves no case to run (the smallest has %zu particles)\n",
+                max_env, t.n);
+        return 1;
+    }
+
+    printf("settled bed, %zu-particle %g x %g tile, gran/hooke/history, dt 1e-4, "
+           "warm-up %d steps, timed in blocks of %d\n",
+           t.n, t.length[0], t.length[1], WARMUP_STEPS, BLOCK_STEPS);
+    printf("ns/p-step: per particle-step over all timed steps, and over the fastest block\n"
+           "bytes/p: RSS high-water mark less the RSS before gran_create, per particle: over the "
+           "timed steps, and from gran_create on (with setup)\n");
+    printf("%9s %5s %5s %9s %10s %7s %9s %7s %7s %10s\n", "particles", "tiles", "steps", "KE/p",
+           "contacts/p", "neigh/p", "ns/p-step", "fastest", "bytes/p", "with setup");
+    result r[NCASES];
+    for (int k = 0; k < runs; ++k) {
+        const job jb = {&t, CASES[k]};
+        in_child(measure, &jb, &r[k], sizeof r[k]);
+        printf("%9zu %2dx%-2d %5d %9.2g %10.3f %7.3f %9.1f %7.1f %7.0f %10.0f\n", r[k].n,
+               CASES[k].tiles_x, CASES[k].tiles_y, CASES[k].timed_steps, r[k].ke, r[k].contacts,
+               r[k].neighbors, r[k].ns_total, r[k].ns_best, r[k].bytes_timed, r[k].bytes_setup);
+    }
+    tile_release(&t);
+
+    double slowest = 0.0, fastest = INFINITY;
+    for (int k = 0; k < runs; ++k) {
+        slowest = fmax(slowest, r[k].ns_best);
+        fastest = fmin(fastest, r[k].ns_best);
+    }
+    printf("slowest / fastest ns per particle-step (fastest blocks): %.2f  (target <= 1.3)\n",
+           slowest / fastest);
+    const result *largest = &r[runs - 1];
+    printf("bytes per particle at %zu particles: %.0f over the timed steps, %.0f with setup "
+           "(target <= 300 at 1M; RSS %.1f MiB before the system, peak %.1f MiB)\n",
+           largest->n, largest->bytes_timed, largest->bytes_setup, largest->baseline / 1048576.0,
+           fmax(largest->peak_timed, largest->peak_setup) / 1048576.0);
+    return 0;
+}
