@@ -38,14 +38,13 @@ public:
     double dtirotate(size_t i) const { return dtirotate_[i]; }
 
     // First half kick, then drift, on up to threads threads. In the same pass, compares
-    // the new positions with held ones (3 per particle, or null for none), and zeroes
-    // forces and torques for the next evaluation to sum into. Returns whether any
-    // particle moved farther than sqrt(trigger) from its held position.
+    // the new positions with held ones (3 per particle, or null for none). Returns
+    // whether any particle moved farther than sqrt(trigger) from its held position.
     bool initial(Particles &p, const double *held, double trigger, size_t threads) const {
         std::array<unsigned char, kMaxThreads> moved{};
         for_chunks(threads, p.size(), [&, held, trigger](size_t t, size_t begin, size_t end) {
             double *x = p.x.data(), *v = p.v.data(), *w = p.omega.data();
-            double *f = p.force.data(), *tq = p.torque.data();
+            const double *f = p.force.data(), *tq = p.torque.data();
             const double *dtfm = dtfm_.data(), *dtirotate = dtirotate_.data(), dtv = dtv_;
             bool far = false;
             for (size_t i = begin; i < end; ++i) {
@@ -55,7 +54,6 @@ public:
                     v[ik] += dtfm[i] * f[ik];
                     w[ik] += dtirotate[i] * tq[ik];
                     x[ik] += dtv * v[ik];
-                    f[ik] = tq[ik] = 0.0;
                     const double d = held ? x[ik] - held[ik] : 0.0;
                     d2 += d * d;
                 }

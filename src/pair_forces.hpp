@@ -172,8 +172,8 @@ struct PairScratch {
     std::vector<size_t> contacts;           // one per block
 };
 
-// All rows, in the blocks' fixed order (see the top of this file), on up to threads
-// threads; returns the number of contacts. Saving history or tracking contacts runs on
+// Forces and torques of all particles from zero: all rows, in the blocks' fixed order
+// (see the top of this file), on up to threads threads; returns the number of contacts. Saving history or tracking contacts runs on
 // one thread, in the same order.
 template <gran_model M, bool Track = false>
 inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams kp,
@@ -190,8 +190,15 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
         for_each_item(threads, in_phase, [&](size_t k) {
             const size_t b = phase + 2 * k;
             scratch.spills[b].clear();
-            const BlockOutput out{blocks.end(std::min(b + 1, count - 1)), &scratch.spills[b], saved,
-                                  tracker, constants};
+            const size_t reach = blocks.end(std::min(b + 1, count - 1));
+            // Even blocks are the first to write their own particles and the next
+            // block's: they zero them first, so that the lines are fresh in the cache
+            // when the contacts add to them.
+            if (phase == 0) {
+                std::fill(p.force.begin() + 3 * blocks.begin(b), p.force.begin() + 3 * reach, 0.0);
+                std::fill(p.torque.begin() + 3 * blocks.begin(b), p.torque.begin() + 3 * reach, 0.0);
+            }
+            const BlockOutput out{reach, &scratch.spills[b], saved, tracker, constants};
             scratch.contacts[b] = block_pairs<M, Track>(arrays, kp, blocks.begin(b), blocks.end(b), out);
         });
     }

@@ -274,13 +274,8 @@ void System::pair_dispatch(const KernelParams &kp, std::vector<SavedHistory> *sa
 }
 
 int System::compute_forces(bool shear_update, std::vector<SavedHistory> *saved, double t,
-                           bool forces_zeroed, bool fields_in_kick) {
+                           bool fields_in_kick) {
     const size_t n = p_.size();
-    if (!forces_zeroed)
-        for_chunks(threads_, n, [&](size_t, size_t begin, size_t end) {
-            std::fill(p_.force.begin() + 3 * begin, p_.force.begin() + 3 * end, 0.0);
-            std::fill(p_.torque.begin() + 3 * begin, p_.torque.begin() + 3 * end, 0.0);
-        });
     if (tracking_) tracker_.begin(n);
     const KernelParams kp = law_.kernel_params(dt_, shear_update);
     tracking_ ? pair_dispatch<true>(kp, saved) : pair_dispatch<false>(kp, saved);
@@ -360,7 +355,7 @@ void System::setup() {
     std::vector<SavedHistory> saved;
     try {
         apply_pending_history();
-        if (const int verdict = compute_forces(false, &saved, time_, false, false))
+        if (const int verdict = compute_forces(false, &saved, time_, false))
             fail(GRAN_ERR_CALLBACK, "the post-force callback returned " + std::to_string(verdict) +
                                         " in the setup evaluation; no step was taken");
         check_stable();
@@ -417,7 +412,7 @@ void System::step(int64_t nsteps) {
             }
         }
         const bool deferred = fields_in_kick();
-        const int verdict = compute_forces(true, nullptr, time_ + dt_, true, deferred);
+        const int verdict = compute_forces(true, nullptr, time_ + dt_, deferred);
         if (tracking_) {
             ledger_.evaluated(p_, box_, gravity_, tracker_, false, dt_);
             ledger_.half_kick(p_, verlet_, tracker_, dt_);

@@ -127,13 +127,13 @@ private:
     // Wrap, rebuild the list; with reorder, first put storage in cell order (the
     // setup evaluation always does, which also prepares the integrator).
     void rebuild_neighbors(bool reorder);
-    // Contact forces plus gravity and external forces at time t, from zero (from forces
-    // already zeroed, when forces_zeroed); with saved, history changed on the way is
-    // recorded there (see pair_forces). Then walls and the callback; returns what the
-    // callback returned (0 without one). With fields_in_kick, only the contacts: the
-    // final kick adds the fields (see fields_in_kick()).
+    // Contact forces plus gravity and external forces at time t, from zero; with saved,
+    // history changed on the way is recorded there (see pair_forces). Then walls and
+    // the callback; returns what the callback returned (0 without one). With
+    // fields_in_kick, only the contacts: the final kick adds the fields (see
+    // fields_in_kick()).
     int compute_forces(bool shear_update, std::vector<SavedHistory> *saved, double t,
-                       bool forces_zeroed, bool fields_in_kick);
+                       bool fields_in_kick);
     // Whether a step may leave gravity and external forces to the final kick, which
     // saves a pass over the particles: when no wall, callback or tracking comes between.
     bool fields_in_kick() const { return walls_.empty() && !callback_ && !tracking_; }
