@@ -31,7 +31,7 @@ gran_status gran_find_lammps_id(const gran_system *sys, int64_t lammps_id, int64
         const gran::Particles &p = sys->sys.particles();
         // -1 marks particles without a LAMMPS id, so only ids >= 1 are looked for
         for (size_t i = 0; i < p.size() && lammps_id >= 1; ++i)
-            if (p.external_id[i] == lammps_id) {
+            if (p.lammps_id(i) == lammps_id) {
                 *id = p.id[i];
                 return;
             }
@@ -41,7 +41,13 @@ gran_status gran_find_lammps_id(const gran_system *sys, int64_t lammps_id, int64
 }
 
 gran_status gran_get_lammps_ids(const gran_system *sys, int64_t *out, size_t n) {
-    return copy_out(sys, out, n, &gran::Particles::external_id, "out");
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        need(out, "out");
+        need_capacity(sys, n, "out");
+        const gran::Particles &p = sys->sys.particles();
+        p.in_id_order([&](size_t k, size_t i) { out[k] = p.lammps_id(i); });
+    });
 }
 
 gran_status gran_write_lammps_dump(const gran_system *sys, const char *path, int append) {

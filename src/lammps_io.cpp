@@ -372,10 +372,10 @@ size_t read_lammps_data(System &sys, const std::string &path) {
         }
     const Particles &p = sys.particles();
     for (size_t i = 0; i < p.size(); ++i) {
-        const auto row = d.index.find(p.external_id[i]);
-        if (p.external_id[i] >= 0 && row != d.index.end())
+        const auto row = d.index.find(p.lammps_id(i));
+        if (p.lammps_id(i) >= 0 && row != d.index.end())
             fail(GRAN_ERR_STATE, "'" + path + "', line " + std::to_string(d.line[row->second]) +
-                                     ": LAMMPS id " + std::to_string(p.external_id[i]) +
+                                     ": LAMMPS id " + std::to_string(p.lammps_id(i)) +
                                      " is already held by particle " + std::to_string(p.id[i]) +
                                      " of the system");
     }
@@ -437,7 +437,7 @@ void write_lammps_dump(const System &sys, const std::string &path, bool append) 
         int32_t image[3];
         sys.wrapped(i, x, image);
         const double *v = &p.v[3 * i], *w = &p.omega[3 * i], *f = &p.force[3 * i];
-        const int64_t id = p.external_id[i] >= 0 ? p.external_id[i] : p.id[i] + 1;
+        const int64_t id = p.lammps_id(i) >= 0 ? p.lammps_id(i) : p.id[i] + 1;
         out.print("%lld %d %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n",
                   static_cast<long long>(id), static_cast<int>(p.type[i]), p.radius[i], x[0], x[1], x[2], v[0],
                   v[1], v[2], w[0], w[1], w[2], f[0], f[1], f[2]);

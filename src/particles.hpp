@@ -27,7 +27,9 @@ struct Particles {
     std::vector<int64_t> id;
     std::vector<int32_t> image; // 3 per particle
     std::vector<int32_t> type;
-    std::vector<int64_t> external_id; // the LAMMPS id from a data file, or -1
+    // The LAMMPS ids from a data file (-1 for particles added otherwise), or empty
+    // while no particle has one: most systems never need them.
+    std::vector<int64_t> external_id;
     std::vector<unsigned char> frozen;
     // Held external force and torque, 6 per particle, or empty when none is set.
     std::vector<double> external;
@@ -39,6 +41,7 @@ struct Particles {
     static constexpr uint32_t kNoSlot = UINT32_MAX;
 
     size_t size() const { return radius.size(); }
+    int64_t lammps_id(size_t i) const { return external_id.empty() ? -1 : external_id[i]; }
     int64_t next_id() const { return static_cast<int64_t>(slot.size()); }
     bool live(int64_t i) const {
         return i >= 0 && static_cast<uint64_t>(i) < slot.size() && slot[static_cast<size_t>(i)] != kNoSlot;
@@ -66,7 +69,7 @@ struct Particles {
         grow(id, n);
         grow(image, 3 * n);
         grow(type, n);
-        grow(external_id, n, int64_t(-1));
+        if (!external_id.empty()) grow(external_id, n, int64_t(-1));
         grow(frozen, n);
         if (!external.empty()) grow(external, 6 * n);
         grow(wall_shear, 3 * walls * n);
@@ -116,7 +119,7 @@ struct Particles {
         permute_field(id, 1, order, done, id_scratch);
         permute_field(image, 3, order, done, int_scratch);
         permute_field(type, 1, order, done, int_scratch);
-        permute_field(external_id, 1, order, done, id_scratch);
+        if (!external_id.empty()) permute_field(external_id, 1, order, done, id_scratch);
         permute_field(frozen, 1, order, done, flag_scratch);
         if (!external.empty()) permute_field(external, 6, order, done, scratch.data());
         if (walls) permute_field(wall_shear, 3 * walls, order, done, scratch.data());

@@ -134,10 +134,13 @@ void System::add_particles(size_t n, const double *x, const double *v, const dou
                                            std::to_string(k / 3) + " of this call does not fit in 32 bits");
             images[k] = static_cast<int32_t>(sum);
         }
+    const bool first_lammps_ids = imported.external_id && p_.external_id.empty();
     try {
         p_.resize(old_n + n);
+        if (first_lammps_ids) p_.external_id.assign(old_n + n, -1);
     } catch (...) {
         p_.resize(old_n); // shrinking never allocates: back to the old state
+        if (first_lammps_ids) std::vector<int64_t>().swap(p_.external_id);
         throw;
     }
     try {
@@ -704,7 +707,7 @@ void System::validate_restored() {
     sized(p_.id.size(), 1, "ids");
     sized(p_.image.size(), 3, "images");
     sized(p_.type.size(), 1, "types");
-    sized(p_.external_id.size(), 1, "LAMMPS ids");
+    if (!p_.external_id.empty()) sized(p_.external_id.size(), 1, "LAMMPS ids");
     sized(p_.frozen.size(), 1, "frozen flags");
     if (!p_.external.empty()) sized(p_.external.size(), 6, "external forces");
     if (p_.walls != walls_.size()) corrupt("the wall count does not match the walls");
