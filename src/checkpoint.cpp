@@ -147,8 +147,14 @@ template <class A> void transfer(A &a, Wall &w) {
 template <class A> void transfer(A &a, NeighborList &list) {
     a(list.row_start_, "neighbor rows");
     a(list.entry_, "neighbor entries");
-    a(list.history_, "shear history");
-    a(list.history_set_, "shear history flags");
+    // history in the form of format 1: 3 values and a flag for every entry
+    std::vector<double> history;
+    std::vector<unsigned char> set;
+    constexpr bool saving = std::is_same<A, Writer>::value;
+    if (saving) list.export_history(history, set);
+    a(history, "shear history");
+    a(set, "shear history flags");
+    if (!saving) list.import_history(history, set);
     a(list.xhold_, "positions at the last build");
     a(list.carried_, "carried history");
     for (auto &shift : list.shift_)

@@ -172,18 +172,18 @@ void NeighborList::release(const Particles &p) {
     // with the sign that goes with that orientation. (Should this run out of memory
     // halfway, the list stays and is set aside again next time: a pair carried twice
     // carries the same values.)
-    for (size_t i = 0; i < rows() && !history_.empty(); ++i)
+    for (size_t i = 0; i < rows() && !slot_.empty(); ++i)
         for (size_t e = row_start_[i]; e < row_start_[i + 1]; ++e) {
-            const double *s = &history_[3 * e];
-            if (s[0] == 0.0 && s[1] == 0.0 && s[2] == 0.0) continue;
+            const double *s = history_of(i, e);
+            if (!s || (s[0] == 0.0 && s[1] == 0.0 && s[2] == 0.0)) continue;
             const int64_t a = p.id[i], b = p.id[partner(entry_[e])];
             const double sign = a < b ? 1.0 : -1.0;
             carried_.push_back({std::min(a, b), std::max(a, b), {sign * s[0], sign * s[1], sign * s[2]}});
         }
     if (!entry_.empty()) size_hint_ = entry_.size();
     std::vector<uint32_t>().swap(entry_);
-    std::vector<double>().swap(history_);
-    std::vector<unsigned char>().swap(history_set_);
+    std::vector<uint32_t>().swap(slot_);
+    std::vector<HistoryPool>().swap(pools_);
     std::vector<uint32_t>().swap(row_start_);
     std::vector<double>().swap(xhold_);
 }
@@ -231,32 +231,79 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
         }
     }
 
-    std::vector<double> history;
-    std::vector<unsigned char> history_set;
+    std::vector<uint32_t> slot;
+    std::vector<HistoryPool> pools;
     if (keep_history) {
-        history.assign(3 * entry.size(), 0.0);
-        history_set.assign(entry.size(), 0);
-        for (const CarriedHistory &c : carried_) {
-            // the pair is listed under its lower storage index, if it still is
-            if (!p.live(c.lo) || !p.live(c.hi)) continue; // removed since
+        slot.assign(entry.size(), kNoHistory);
+        const RowBlocks blocks(n);
+        pools.resize(blocks.count());
+        // the pair is listed under its lower storage index, if it still is
+        const auto listed = [&](const CarriedHistory &c, uint32_t &i, size_t &e, double &sign) {
+            if (!p.live(c.lo) || !p.live(c.hi)) return false; // removed since
             const uint32_t a = p.slot[static_cast<size_t>(c.lo)], b = p.slot[static_cast<size_t>(c.hi)];
-            const uint32_t i = std::min(a, b), j = std::max(a, b);
-            const double sign = i == a ? 1.0 : -1.0; // the carried shear goes with x_lo - x_hi
-            for (uint32_t e = start[i]; e < start[i + 1]; ++e)
-                if (partner(entry[e]) == j) {
-                    for (int k = 0; k < 3; ++k) history[3 * e + k] = sign * c.shear[k];
-                    history_set[e] = 1;
-                }
-        }
+            i = std::min(a, b);
+            const uint32_t j = std::max(a, b);
+            sign = i == a ? 1.0 : -1.0; // the carried shear goes with x_lo - x_hi
+            for (e = start[i]; e < start[i + 1]; ++e)
+                if (partner(entry[e]) == j) return true;
+            return false;
+        };
+        std::vector<size_t> per_block(pools.size(), 0);
+        uint32_t i;
+        size_t e;
+        double sign;
+        for (const CarriedHistory &c : carried_)
+            if (listed(c, i, e, sign)) ++per_block[blocks.of(i)];
+        for (size_t b = 0; b < pools.size(); ++b) pools[b].reserve(per_block[b] + per_block[b] / 8);
+        for (const CarriedHistory &c : carried_)
+            if (listed(c, i, e, sign)) {
+                HistoryPool &pool = pools[blocks.of(i)];
+                if (slot[e] == kNoHistory) slot[e] = pool.take();
+                for (int k = 0; k < 3; ++k) pool.shear(slot[e])[k] = sign * c.shear[k];
+            }
     }
     std::vector<double> xhold(p.x.begin(), p.x.end());
 
     row_start_.swap(start);
     entry_.swap(entry);
-    history_.swap(history);
-    history_set_.swap(history_set);
+    slot_.swap(slot);
+    pools_.swap(pools);
+    malformed_history_ = false;
     xhold_.swap(xhold);
     std::vector<CarriedHistory>().swap(carried_);
+}
+
+void NeighborList::export_history(std::vector<double> &history, std::vector<unsigned char> &set) const {
+    history.clear();
+    set.clear();
+    if (slot_.empty()) return;
+    history.assign(3 * entry_.size(), 0.0);
+    set.assign(entry_.size(), 0);
+    for (size_t i = 0; i < rows(); ++i)
+        for (size_t e = row_start_[i]; e < row_start_[i + 1]; ++e)
+            if (const double *s = history_of(i, e)) {
+                std::copy(s, s + 3, &history[3 * e]);
+                set[e] = 1;
+            }
+}
+
+void NeighborList::import_history(const std::vector<double> &history, const std::vector<unsigned char> &set) {
+    slot_.clear();
+    pools_.clear();
+    malformed_history_ = false;
+    if (history.empty() && set.empty()) return;
+    // the rows must make sense before they are used to place the history
+    bool rows_ok = !row_start_.empty() && row_start_.front() == 0 && row_start_.back() == entry_.size();
+    for (size_t i = 0; rows_ok && i + 1 < row_start_.size(); ++i) rows_ok = row_start_[i] <= row_start_[i + 1];
+    if (!rows_ok || history.size() != 3 * entry_.size() || set.size() != entry_.size()) {
+        malformed_history_ = true;
+        return;
+    }
+    slot_.assign(entry_.size(), kNoHistory);
+    pools_.resize(blocks().count());
+    for (size_t i = 0; i < rows(); ++i)
+        for (size_t e = row_start_[i]; e < row_start_[i + 1]; ++e)
+            if (set[e]) std::copy(&history[3 * e], &history[3 * e] + 3, history_for(i, e));
 }
 
 } // namespace gran

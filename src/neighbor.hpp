@@ -18,9 +18,65 @@
 
 namespace gran {
 
+// The fixed split of rows (particles in storage order) into blocks, which depends only
+// on their number: block b holds rows [begin(b), end(b)). The pair loop's order of
+// summation and its threads follow the blocks (see pair_forces.hpp), and each block
+// keeps the history of its rows' contacts.
+struct RowBlocks {
+    size_t rows, size;
+    // Large enough that the rows of a block span more than a pair's reach in storage
+    // order in most systems, small enough to give two threads 16 blocks a phase.
+    explicit RowBlocks(size_t n) : rows(n), size(std::max<size_t>(512, (n + 31) / 32)) {}
+    size_t count() const { return (rows + size - 1) / size; }
+    size_t begin(size_t b) const { return b * size; }
+    size_t end(size_t b) const { return std::min(rows, (b + 1) * size); }
+    size_t of(size_t row) const { return row / size; }
+};
+
+// The shear history of the touching pairs of one block of rows, 3 values per slot.
+// Only touching pairs hold a slot: in a dense flow most listed pairs do not touch, and
+// in a bed most do, so this costs less than history for every listed pair. Slots of
+// contacts that open are reused.
+class HistoryPool {
+public:
+    // A slot holding zeros; may throw std::bad_alloc.
+    uint32_t take() {
+        if (!free_.empty()) {
+            const uint32_t s = free_.back();
+            free_.pop_back();
+            return s;
+        }
+        shear_.insert(shear_.end(), 3, 0.0);
+        try {
+            // room for every slot, so that give() never allocates
+            if (free_.capacity() < slots()) free_.reserve(shear_.capacity() / 3);
+        } catch (...) {
+            shear_.resize(shear_.size() - 3);
+            throw;
+        }
+        return static_cast<uint32_t>(slots() - 1);
+    }
+    // Zero a slot and hand it back; never allocates.
+    void give(uint32_t s) {
+        std::fill_n(&shear_[3 * size_t(s)], 3, 0.0);
+        free_.push_back(s);
+    }
+    double *shear(uint32_t s) { return &shear_[3 * size_t(s)]; }
+    const double *shear(uint32_t s) const { return &shear_[3 * size_t(s)]; }
+    size_t slots() const { return shear_.size() / 3; }
+    void reserve(size_t n) {
+        shear_.reserve(3 * n);
+        free_.reserve(n);
+    }
+
+private:
+    std::vector<double> shear_;
+    std::vector<uint32_t> free_;
+};
+
 // The history of one listed pair as it was before an evaluation changed it.
 struct SavedHistory {
-    size_t entry;
+    size_t row, entry;
     double shear[3];
     unsigned char set;
 };
@@ -61,26 +117,52 @@ public:
     static uint32_t partner(uint32_t entry) { return entry & kIndexMask; }
     static uint32_t shift_code(uint32_t entry) { return entry >> 27; }
     const uint32_t *entries() const { return entry_.data(); }
-    double *history() { return history_.empty() ? nullptr : history_.data(); }
-    // One flag per entry, set while its history may be nonzero, so that the many
-    // open pairs are passed over without touching their history.
-    unsigned char *history_set() { return history_set_.empty() ? nullptr : history_set_.data(); }
-    // Put back history saved while an evaluation changed it (see pair_forces).
+    static constexpr uint32_t kNoHistory = UINT32_MAX;
+    // Per entry, the slot of its history in its row block's pool, or kNoHistory while the
+    // pair does not touch; null when no history is kept.
+    uint32_t *history_slots() { return slot_.empty() ? nullptr : slot_.data(); }
+    HistoryPool *pools() { return pools_.data(); }
+    RowBlocks blocks() const { return RowBlocks(rows()); }
+    // The history of entry e of row i (3 values), or null if it has none.
+    const double *history_of(size_t i, size_t e) const {
+        if (slot_.empty() || slot_[e] == kNoHistory) return nullptr;
+        return pools_[blocks().of(i)].shear(slot_[e]);
+    }
+    // The same, given a slot first if it has none (may throw std::bad_alloc).
+    double *history_for(size_t i, size_t e) {
+        HistoryPool &pool = pools_[blocks().of(i)];
+        if (slot_[e] == kNoHistory) slot_[e] = pool.take();
+        return pool.shear(slot_[e]);
+    }
+    // Put back history saved while an evaluation changed it (see pair_forces). Slots
+    // freed on the way are taken again, so this does not allocate.
     void restore(const std::vector<SavedHistory> &saved) {
         for (auto it = saved.rbegin(); it != saved.rend(); ++it) {
-            std::copy(it->shear, it->shear + 3, &history_[3 * it->entry]);
-            history_set_[it->entry] = it->set;
+            HistoryPool &pool = pools_[blocks().of(it->row)];
+            uint32_t &slot = slot_[it->entry];
+            if (!it->set) {
+                if (slot != kNoHistory) pool.give(slot);
+                slot = kNoHistory;
+                continue;
+            }
+            if (slot == kNoHistory) slot = pool.take();
+            std::copy(it->shear, it->shear + 3, pool.shear(slot));
         }
     }
+    // The history of every entry (3 values each) and whether it is set (the form of a
+    // checkpoint), or empty vectors when no history is kept.
+    void export_history(std::vector<double> &history, std::vector<unsigned char> &set) const;
+    // From that form, after row_start_ and entry_ were read; a malformed one leaves the
+    // list inconsistent() for the caller to refuse.
+    void import_history(const std::vector<double> &history, const std::vector<unsigned char> &set);
     // The entry of the listed pair of storage indices i < j, or size() if the pair is
-    // not listed. Its history is history()[3 * entry], when history is kept.
+    // not listed. Its history is history_of(i, entry).
     size_t find(uint32_t i, uint32_t j) const {
         if (i < rows())
             for (uint32_t e = row_start_[i]; e < row_start_[i + 1]; ++e)
                 if (partner(entry_[e]) == j) return e;
         return size();
     }
-    const double *history() const { return history_.empty() ? nullptr : history_.data(); }
     // History set aside since the last build for the pair of ids lo < hi (oriented
     // with x_lo - x_hi); false if none.
     bool carried(int64_t lo, int64_t hi, double shear[3]) const {
@@ -95,7 +177,7 @@ public:
     // or not (for restored checkpoints). A stale list, to be rebuilt before use, may
     // have fewer rows (particles added since) and lack history (style changed since).
     bool consistent(size_t n, bool stale, bool with_history) const {
-        if (row_start_.empty()) return entry_.empty() && history_.empty() && history_set_.empty();
+        if (row_start_.empty()) return entry_.empty() && slot_.empty() && !malformed_history_;
         const size_t rows = row_start_.size() - 1;
         if ((stale ? rows > n : rows != n) || row_start_.front() != 0 || row_start_.back() != entry_.size())
             return false;
@@ -103,9 +185,14 @@ public:
             if (row_start_[i] > row_start_[i + 1]) return false;
         for (const uint32_t e : entry_)
             if (partner(e) >= rows || shift_code(e) >= 27) return false;
-        if (!history_.empty() && (history_.size() != 3 * entry_.size() || history_set_.size() != entry_.size()))
-            return false;
-        if (!stale && with_history && history_.empty() && !entry_.empty()) return false;
+        if (malformed_history_) return false;
+        if (!slot_.empty()) {
+            if (slot_.size() != entry_.size() || pools_.size() != blocks().count()) return false;
+            for (size_t i = 0; i < rows; ++i)
+                for (size_t e = row_start_[i]; e < row_start_[i + 1]; ++e)
+                    if (slot_[e] != kNoHistory && slot_[e] >= pools_[blocks().of(i)].slots()) return false;
+        }
+        if (!stale && with_history && slot_.empty() && !entry_.empty()) return false;
         return stale || xhold_.empty() || xhold_.size() == 3 * n;
     }
     // Image shift vectors (3 doubles per code) for the box of the last build.
@@ -124,8 +211,9 @@ private:
 
     std::vector<uint32_t> row_start_;
     std::vector<uint32_t> entry_;
-    std::vector<double> history_;  // 3 per entry, or empty
-    std::vector<unsigned char> history_set_; // 1 per entry, or empty
+    std::vector<uint32_t> slot_;     // 1 per entry, or empty when no history is kept
+    std::vector<HistoryPool> pools_; // 1 per row block, when history is kept
+    bool malformed_history_ = false; // a checkpoint's history did not fit its list
     std::vector<double> xhold_;    // positions at the last build
     std::vector<CarriedHistory> carried_;
     size_t size_hint_ = 0; // the size of the last list, to reserve for the next

@@ -28,17 +28,6 @@ struct Spill {
     double force[3], torque[3];
 };
 
-// The fixed split of rows into blocks: block b holds rows [begin(b), end(b)).
-struct RowBlocks {
-    size_t rows, size;
-    // Large enough that the rows of a block span more than a pair's reach in storage
-    // order in most systems, small enough to give two threads 16 blocks a phase.
-    explicit RowBlocks(size_t n) : rows(n), size(std::max<size_t>(512, (n + 31) / 32)) {}
-    size_t count() const { return (rows + size - 1) / size; }
-    size_t begin(size_t b) const { return b * size; }
-    size_t end(size_t b) const { return std::min(rows, (b + 1) * size); }
-};
-
 // What one evaluation reads and writes, gathered once.
 struct PairArrays {
     const Particles *particles;
@@ -46,15 +35,15 @@ struct PairArrays {
     const unsigned char *frozen;
     double *f, *t;
     const uint32_t *entries, *row_start;
-    double *history;
-    unsigned char *history_set;
+    uint32_t *slots; // history slots (see NeighborList), or null without history
+    HistoryPool *pools;
     double shift[27][3];
 
     PairArrays(Particles &p, NeighborList &list)
         : particles(&p), x(p.x.data()), v(p.v.data()), w(p.omega.data()), radius(p.radius.data()),
           mass(p.mass.data()), frozen(p.frozen.data()), f(p.force.data()), t(p.torque.data()),
-          entries(list.entries()), row_start(list.row_starts()), history(list.history()),
-          history_set(list.history_set()) {
+          entries(list.entries()), row_start(list.row_starts()), slots(list.history_slots()),
+          pools(list.pools()) {
         for (uint32_t c = 0; c < 27; ++c)
             for (int k = 0; k < 3; ++k) shift[c][k] = list.shift(c)[k];
     }
@@ -63,6 +52,7 @@ struct PairArrays {
 // What a block's evaluation writes besides forces.
 struct BlockOutput {
     size_t direct_end;          // partners below it are written directly, others spilled
+    HistoryPool *pool;          // the block's history, for models that keep it
     std::vector<Spill> *spill;
     std::vector<SavedHistory> *saved;
     Tracker *tracker;
@@ -76,11 +66,15 @@ template <gran_model M, bool Track>
 [[gnu::noinline]] void touching_pair(const PairArrays &a, const KernelParams &kp, const BlockOutput &out,
                                      size_t i, uint32_t j, size_t e, const double del[3], double rsq) {
     const double radi = a.radius[i], radj = a.radius[j];
-    double *shear = M == GRAN_HOOKE ? nullptr : &a.history[3 * e];
+    double *shear = nullptr, fresh[3] = {0.0, 0.0, 0.0};
     SavedHistory before;
     if constexpr (M != GRAN_HOOKE) {
-        if (out.saved) before = {e, {shear[0], shear[1], shear[2]}, a.history_set[e]};
-        a.history_set[e] = 1;
+        uint32_t &slot = a.slots[e];
+        // A new contact starts from zero. Without a shear update (the setup evaluation)
+        // its history stays zero: it needs no slot yet, and there is nothing to undo.
+        if (slot == NeighborList::kNoHistory && kp.shear_update) slot = out.pool->take();
+        shear = slot == NeighborList::kNoHistory ? fresh : out.pool->shear(slot);
+        if (out.saved) before = {i, e, {shear[0], shear[1], shear[2]}, 1};
     }
     const double *mass = a.mass;
     double meff = mass[i] * mass[j] / (mass[i] + mass[j]);
@@ -113,12 +107,13 @@ template <gran_model M, bool Track>
 // A listed pair that does not touch but still has history: its contact has opened,
 // and the history is erased.
 template <bool Track>
-[[gnu::noinline]] void opened_pair(const PairArrays &a, const BlockOutput &out, size_t e) {
-    double *shear = &a.history[3 * e];
-    if (out.saved) out.saved->push_back({e, {shear[0], shear[1], shear[2]}, 1});
+[[gnu::noinline]] void opened_pair(const PairArrays &a, const BlockOutput &out, size_t i, size_t e) {
+    uint32_t &slot = a.slots[e];
+    const double *shear = out.pool->shear(slot);
+    if (out.saved) out.saved->push_back({i, e, {shear[0], shear[1], shear[2]}, 1});
     if constexpr (Track) out.tracker->opened(shear, *out.constants);
-    shear[0] = shear[1] = shear[2] = 0.0;
-    a.history_set[e] = 0;
+    out.pool->give(slot);
+    slot = NeighborList::kNoHistory;
 }
 
 // The rows [begin, end): sums forces and torques of touching pairs into f and t (see
@@ -131,11 +126,8 @@ template <bool Track>
 template <gran_model M, bool Track>
 inline size_t block_pairs(const PairArrays &a, const KernelParams kp, size_t begin, size_t end,
                           const BlockOutput &out) {
-    // Locals, not members: the flag stores below go through unsigned char, which may
-    // alias anything, so the compiler would otherwise reload these each time.
     const double *x = a.x, *radius = a.radius;
-    const uint32_t *entries = a.entries, *row_start = a.row_start;
-    const unsigned char *history_set = a.history_set;
+    const uint32_t *entries = a.entries, *row_start = a.row_start, *slots = a.slots;
     size_t contacts = 0;
 
     for (size_t i = begin; i < end; ++i) {
@@ -158,8 +150,8 @@ inline size_t block_pairs(const PairArrays &a, const KernelParams kp, size_t beg
             if (rsq < radsum * radsum) {
                 touching_pair<M, Track>(a, kp, out, i, j, e, del, rsq);
                 ++contacts;
-            } else if (M != GRAN_HOOKE && history_set[e]) {
-                opened_pair<Track>(a, out, e);
+            } else if (M != GRAN_HOOKE && slots[e] != NeighborList::kNoHistory) {
+                opened_pair<Track>(a, out, i, e);
             }
         }
     }
@@ -180,7 +172,7 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
                           std::vector<SavedHistory> *saved, PairScratch &scratch, size_t threads,
                           Tracker *tracker = nullptr, const LawConstants *constants = nullptr) {
     const PairArrays arrays(p, list);
-    const RowBlocks blocks(list.rows());
+    const RowBlocks blocks = list.blocks();
     const size_t count = blocks.count();
     scratch.spills.resize(count);
     scratch.contacts.assign(count, 0);
@@ -198,7 +190,8 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
                 std::fill(p.force.begin() + 3 * blocks.begin(b), p.force.begin() + 3 * reach, 0.0);
                 std::fill(p.torque.begin() + 3 * blocks.begin(b), p.torque.begin() + 3 * reach, 0.0);
             }
-            const BlockOutput out{reach, &scratch.spills[b], saved, tracker, constants};
+            const BlockOutput out{reach, arrays.pools ? &arrays.pools[b] : nullptr, &scratch.spills[b],
+                                  saved, tracker, constants};
             scratch.contacts[b] = block_pairs<M, Track>(arrays, kp, blocks.begin(b), blocks.end(b), out);
         });
     }

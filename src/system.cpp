@@ -399,23 +399,22 @@ void System::step(int64_t nsteps) {
         // independent of the skin (results are bitwise the same on open axes; on
         // periodic ones, wrapping only at rebuilds still rounds differently).
         const bool reorder = (step_ + 1) % kReorderEvery == 0;
-        if (reorder || moved_far) {
-            try {
-                rebuild_neighbors(reorder);
-            } catch (const std::bad_alloc &) {
-                // mid-step: the next call starts again from a setup evaluation
-                needs_setup_ = true;
-                fail(GRAN_ERR_NOMEM, "out of memory rebuilding the neighbor list in step " +
-                                         std::to_string(step_ + 1) +
-                                         "; the system was left after that step's drift and "
-                                         "restarts with a setup evaluation");
-            } catch (...) {
-                needs_setup_ = true;
-                throw;
-            }
-        }
         const bool deferred = fields_in_kick();
-        const int verdict = compute_forces(true, nullptr, time_ + dt_, deferred);
+        int verdict = 0;
+        try {
+            if (reorder || moved_far) rebuild_neighbors(reorder);
+            verdict = compute_forces(true, nullptr, time_ + dt_, deferred);
+        } catch (const std::bad_alloc &) {
+            // mid-step: the next call starts again from a setup evaluation
+            needs_setup_ = true;
+            fail(GRAN_ERR_NOMEM, "out of memory in step " + std::to_string(step_ + 1) +
+                                     " (rebuilding the neighbor list or storing new contacts' "
+                                     "history); the system was left after that step's drift "
+                                     "and restarts with a setup evaluation");
+        } catch (...) {
+            needs_setup_ = true;
+            throw;
+        }
         if (tracking_) {
             ledger_.evaluated(p_, box_, gravity_, tracker_, false, dt_);
             ledger_.half_kick(p_, verlet_, tracker_, dt_);
@@ -630,9 +629,11 @@ void System::contact_history(size_t i, size_t j, double shear[3]) const {
     }
     const uint32_t lo = static_cast<uint32_t>(std::min(i, j)), hi = static_cast<uint32_t>(std::max(i, j));
     const size_t e = neighbors_.find(lo, hi);
-    if (e == neighbors_.size() || !neighbors_.history()) return;
+    if (e == neighbors_.size()) return;
+    const double *listed = neighbors_.history_of(lo, e);
+    if (!listed) return;
     const double list_sign = i < j ? 1.0 : -1.0; // listed with x_lo - x_hi of storage
-    for (int k = 0; k < 3; ++k) shear[k] = list_sign * neighbors_.history()[3 * e + k];
+    for (int k = 0; k < 3; ++k) shear[k] = list_sign * listed[k];
 }
 
 void System::set_contact_history(size_t i, size_t j, const double shear[3]) {
@@ -650,17 +651,15 @@ void System::set_contact_history(size_t i, size_t j, const double shear[3]) {
 }
 
 void System::apply_pending_history() {
-    double *history = neighbors_.history();
-    unsigned char *set = neighbors_.history_set();
-    if (!history) return;
+    if (!neighbors_.history_slots()) return;
     for (const PendingHistory &h : pending_history_) {
         if (!p_.live(h.lo) || !p_.live(h.hi)) continue;
         const uint32_t a = p_.slot[static_cast<size_t>(h.lo)], b = p_.slot[static_cast<size_t>(h.hi)];
         const size_t e = neighbors_.find(std::min(a, b), std::max(a, b));
         if (e == neighbors_.size()) continue; // too far apart to touch: nothing to keep
         const double sign = a < b ? 1.0 : -1.0;
-        for (int k = 0; k < 3; ++k) history[3 * e + k] = sign * h.shear[k];
-        set[e] = 1;
+        double *history = neighbors_.history_for(std::min(a, b), e);
+        for (int k = 0; k < 3; ++k) history[k] = sign * h.shear[k];
     }
 }
 
