@@ -18,24 +18,21 @@ namespace gran {
 
 class VelocityVerlet {
 public:
-    // Per-particle kick factors (dt/2)/m and (dt/2)/(0.4 m r^2), formed as nve/sphere
-    // forms them, computed once for a timestep and a storage order instead of every
-    // step. Frozen particles get zero: their velocity (zero) then stays as it is, and
-    // the loops need no branch.
-    void prepare(const Particles &p, double dt) {
+    // The step's constants, formed as nve/sphere forms them.
+    void prepare(double dt) {
         dtv_ = dt;
-        const double dtf = 0.5 * dt, dtfrotate = dtf / 0.4;
-        dtfm_.resize(p.size());
-        dtirotate_.resize(p.size());
-        for (size_t i = 0; i < p.size(); ++i) {
-            dtfm_[i] = p.frozen[i] ? 0.0 : dtf / p.mass[i];
-            dtirotate_[i] = p.frozen[i] ? 0.0 : dtfrotate / (p.radius[i] * p.radius[i] * p.mass[i]);
-        }
+        dtf_ = 0.5 * dt;
+        dtfrotate_ = dtf_ / 0.4;
     }
 
-    // The kick factors of particle i: v += dtfm F, omega += dtirotate T.
-    double dtfm(size_t i) const { return dtfm_[i]; }
-    double dtirotate(size_t i) const { return dtirotate_[i]; }
+    // The kick factors of particle i, v += dtfm F and omega += dtirotate T: (dt/2)/m and
+    // (dt/2)/(0.4 m r^2), formed each time as nve/sphere forms them (storing them would
+    // cost 16 bytes per particle). Frozen particles get zero: their velocity (zero)
+    // then stays as it is, and the loops need no branch.
+    double dtfm(const Particles &p, size_t i) const { return p.frozen[i] ? 0.0 : dtf_ / p.mass[i]; }
+    double dtirotate(const Particles &p, size_t i) const {
+        return p.frozen[i] ? 0.0 : dtfrotate_ / (p.radius[i] * p.radius[i] * p.mass[i]);
+    }
 
     // First half kick, then drift, on up to threads threads. In the same pass, compares
     // the new positions with held ones (3 per particle, or null for none). Returns
@@ -44,15 +41,15 @@ public:
         std::array<unsigned char, kMaxThreads> moved{};
         for_chunks(threads, p.size(), [&, held, trigger](size_t t, size_t begin, size_t end) {
             double *x = p.x.data(), *v = p.v.data(), *w = p.omega.data();
-            const double *f = p.force.data(), *tq = p.torque.data();
-            const double *dtfm = dtfm_.data(), *dtirotate = dtirotate_.data(), dtv = dtv_;
+            const double *f = p.force.data(), *tq = p.torque.data(), dtv = dtv_;
             bool far = false;
             for (size_t i = begin; i < end; ++i) {
+                const double dtfm_i = dtfm(p, i), dtirotate_i = dtirotate(p, i);
                 double d2 = 0.0;
                 for (int k = 0; k < 3; ++k) {
                     const size_t ik = 3 * i + k;
-                    v[ik] += dtfm[i] * f[ik];
-                    w[ik] += dtirotate[i] * tq[ik];
+                    v[ik] += dtfm_i * f[ik];
+                    w[ik] += dtirotate_i * tq[ik];
                     x[ik] += dtv * v[ik];
                     const double d = held ? x[ik] - held[ik] : 0.0;
                     d2 += d * d;
@@ -73,12 +70,12 @@ public:
         for_chunks(threads, p.size(), [&, fields](size_t t, size_t begin, size_t end) {
             double *v = p.v.data(), *w = p.omega.data();
             double *f = p.force.data(), *tq = p.torque.data();
-            const double *dtfm = dtfm_.data(), *dtirotate = dtirotate_.data();
             for (size_t i = begin; i < end; ++i) {
                 if (fields) fields->apply(i, &f[3 * i], &tq[3 * i]);
+                const double dtfm_i = dtfm(p, i), dtirotate_i = dtirotate(p, i);
                 for (int k = 0; k < 3; ++k) {
-                    v[3 * i + k] += dtfm[i] * f[3 * i + k];
-                    w[3 * i + k] += dtirotate[i] * tq[3 * i + k];
+                    v[3 * i + k] += dtfm_i * f[3 * i + k];
+                    w[3 * i + k] += dtirotate_i * tq[3 * i + k];
                 }
             }
             unstable[t] = first_unstable(p, max_drift, begin, end);
@@ -92,16 +89,13 @@ public:
     size_t first_unstable(const Particles &p, double max_drift, size_t begin = 0,
                           size_t end = SIZE_MAX) const {
         end = std::min(end, p.size());
-        const double *v = p.v.data(), *w = p.omega.data();
-        const double *f = p.force.data(), *tq = p.torque.data();
-        const double *dtfm = dtfm_.data(), *dtirotate = dtirotate_.data(), dtv = dtv_;
         const double limit = max_drift * max_drift;
-        // one branch-free pass, then a search only where it found something
+        // one pass without early exit, then a search only where it found something
         bool bad = false;
-        for (size_t i = begin; i < end; ++i) bad |= !next_stable(v, w, f, tq, dtfm, dtirotate, dtv, i, limit);
+        for (size_t i = begin; i < end; ++i) bad |= !next_stable(p, i, limit);
         if (bad)
             for (size_t i = begin; i < end; ++i)
-                if (!p.frozen[i] && !next_stable(v, w, f, tq, dtfm, dtirotate, dtv, i, limit)) return i;
+                if (!p.frozen[i] && !next_stable(p, i, limit)) return i;
         return p.size();
     }
 
@@ -109,22 +103,20 @@ private:
     // The next half kick of particle i stays finite and drifts the particle by no more
     // than sqrt(limit). (Frozen particles, whose factors are zero, always pass but for
     // non-finite values, which first_unstable() does not blame on them.)
-    static bool next_stable(const double *v, const double *w, const double *f, const double *tq,
-                            const double *dtfm, const double *dtirotate, double dtv, size_t i,
-                            double limit) {
+    bool next_stable(const Particles &p, size_t i, double limit) const {
+        const double dtfm_i = dtfm(p, i), dtirotate_i = dtirotate(p, i);
         double drift = 0.0;
         bool finite = true;
         for (int k = 0; k < 3; ++k) {
-            const double vk = v[3 * i + k] + dtfm[i] * f[3 * i + k];
-            const double wk = w[3 * i + k] + dtirotate[i] * tq[3 * i + k];
-            drift += (dtv * vk) * (dtv * vk);
+            const double vk = p.v[3 * i + k] + dtfm_i * p.force[3 * i + k];
+            const double wk = p.omega[3 * i + k] + dtirotate_i * p.torque[3 * i + k];
+            drift += (dtv_ * vk) * (dtv_ * vk);
             finite = finite & std::isfinite(vk) & std::isfinite(wk);
         }
         return finite & (drift <= limit);
     }
 
-    double dtv_ = 0.0;
-    std::vector<double> dtfm_, dtirotate_;
+    double dtv_ = 0.0, dtf_ = 0.0, dtfrotate_ = 0.0;
 };
 
 } // namespace gran

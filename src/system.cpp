@@ -251,7 +251,6 @@ void System::rebuild_neighbors(bool reorder) {
         const std::vector<uint32_t> order = NeighborList::cell_order(p_, box_);
         neighbors_.release(p_);
         p_.permute(order);
-        verlet_.prepare(p_, dt_); // per-particle factors follow the new order
     }
     neighbors_.build(p_, box_, skin_, law_.has_history());
 }
@@ -349,6 +348,7 @@ void System::setup() {
     // As LAMMPS's setup: a fresh list, and forces without advancing shear history.
     // If the first step is then refused, forces, history and records are put back,
     // so that the failed call leaves the particles and their contacts as they were.
+    verlet_.prepare(dt_);
     rebuild_neighbors(true);
     std::vector<double> force(p_.force), torque(p_.torque), wall_shear(p_.wall_shear);
     std::vector<Wall> walls(walls_);
@@ -746,7 +746,7 @@ void System::validate_restored() {
         for (const std::vector<double> *v :
              {&c.f_damp_n, &c.f_damp_t, &c.t_damp_t, &c.f_spring, &c.t_spring, &c.f_ext, &c.t_ext})
             sized(v->size(), 3, "energy channels");
-    if (dt_ > 0.0) verlet_.prepare(p_, dt_);
+    if (dt_ > 0.0) verlet_.prepare(dt_);
 }
 
 } // namespace gran

@@ -197,8 +197,8 @@ void EnergyLedger::half_kick(const Particles &p, const VelocityVerlet &verlet, c
         double v2[3], w2[3]; // velocity before plus after the kick, as kick() computes it
         for (int k = 0; k < 3; ++k) {
             const size_t ik = 3 * i + k;
-            v2[k] = 2.0 * p.v[ik] + verlet.dtfm(i) * p.force[ik];
-            w2[k] = 2.0 * p.omega[ik] + verlet.dtirotate(i) * p.torque[ik];
+            v2[k] = 2.0 * p.v[ik] + verlet.dtfm(p, i) * p.force[ik];
+            w2[k] = 2.0 * p.omega[ik] + verlet.dtirotate(p, i) * p.torque[ik];
         }
         damp_n += dot(&c.f_damp_n[3 * i], v2);
         damp_t += dot(&c.f_damp_t[3 * i], v2) + dot(&c.t_damp_t[3 * i], w2);
