@@ -350,7 +350,17 @@ void System::setup() {
     // so that the failed call leaves the particles and their contacts as they were.
     verlet_.prepare(dt_);
     rebuild_neighbors(true);
-    std::vector<double> force(p_.force), torque(p_.torque), wall_shear(p_.wall_shear);
+    // (all +0.0, as before a system's first step, need no copy)
+    const auto copy_unless_zero = [](const std::vector<double> &v) {
+        const bool zero = std::all_of(v.begin(), v.end(), [](double x) { return x == 0.0 && !std::signbit(x); });
+        return zero ? std::vector<double>() : v;
+    };
+    const auto put_back = [](std::vector<double> &v, std::vector<double> &copy) {
+        if (copy.empty()) std::fill(v.begin(), v.end(), 0.0);
+        else v.swap(copy);
+    };
+    std::vector<double> force = copy_unless_zero(p_.force), torque = copy_unless_zero(p_.torque);
+    std::vector<double> wall_shear = copy_unless_zero(p_.wall_shear);
     std::vector<Wall> walls(walls_);
     const size_t contacts = contacts_, wall_contacts = wall_contacts_;
     Tracker tracked;
@@ -363,9 +373,9 @@ void System::setup() {
                                         " in the setup evaluation; no step was taken");
         check_stable();
     } catch (...) {
-        p_.force.swap(force);
-        p_.torque.swap(torque);
-        p_.wall_shear.swap(wall_shear);
+        put_back(p_.force, force);
+        put_back(p_.torque, torque);
+        put_back(p_.wall_shear, wall_shear);
         walls_.swap(walls);
         contacts_ = contacts;
         wall_contacts_ = wall_contacts;
