@@ -248,13 +248,25 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
                 if (partner(entry[e]) == j) return true;
             return false;
         };
-        std::vector<size_t> per_block(pools.size(), 0);
+        // room for the pairs that touch now, and some to spare, so that the pools seldom
+        // grow between builds
+        std::vector<size_t> touching(pools.size(), 0);
+        for (size_t i = 0; i < n; ++i)
+            for (uint32_t e = start[i]; e < start[i + 1]; ++e) {
+                const uint32_t j = partner(entry[e]);
+                const double *sh = shift_[shift_code(entry[e])];
+                double rsq = 0.0;
+                for (int k = 0; k < 3; ++k) {
+                    const double d = p.x[3 * i + k] - (p.x[3 * j + k] + sh[k]);
+                    rsq += d * d;
+                }
+                const double radsum = p.radius[i] + p.radius[j];
+                touching[blocks.of(i)] += rsq < radsum * radsum;
+            }
+        for (size_t b = 0; b < pools.size(); ++b) pools[b].reserve(touching[b] + touching[b] / 8 + 4);
         uint32_t i;
         size_t e;
         double sign;
-        for (const CarriedHistory &c : carried_)
-            if (listed(c, i, e, sign)) ++per_block[blocks.of(i)];
-        for (size_t b = 0; b < pools.size(); ++b) pools[b].reserve(per_block[b] + per_block[b] / 8);
         for (const CarriedHistory &c : carried_)
             if (listed(c, i, e, sign)) {
                 HistoryPool &pool = pools[blocks.of(i)];

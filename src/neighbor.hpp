@@ -11,6 +11,7 @@
 #include <cstddef>
 #include <algorithm>
 #include <cstdint>
+#include <cstring>
 #include <vector>
 
 #include "box.hpp"
@@ -36,42 +37,34 @@ struct RowBlocks {
 // The shear history of the touching pairs of one block of rows, 3 values per slot.
 // Only touching pairs hold a slot: in a dense flow most listed pairs do not touch, and
 // in a bed most do, so this costs less than history for every listed pair. Slots of
-// contacts that open are reused.
+// contacts that open are reused: each free slot holds the index of the next one.
 class HistoryPool {
 public:
     // A slot holding zeros; may throw std::bad_alloc.
     uint32_t take() {
-        if (!free_.empty()) {
-            const uint32_t s = free_.back();
-            free_.pop_back();
-            return s;
+        if (free_ == kNone) {
+            shear_.insert(shear_.end(), 3, 0.0);
+            return static_cast<uint32_t>(slots() - 1);
         }
-        shear_.insert(shear_.end(), 3, 0.0);
-        try {
-            // room for every slot, so that give() never allocates
-            if (free_.capacity() < slots()) free_.reserve(shear_.capacity() / 3);
-        } catch (...) {
-            shear_.resize(shear_.size() - 3);
-            throw;
-        }
-        return static_cast<uint32_t>(slots() - 1);
-    }
-    // Zero a slot and hand it back; never allocates.
-    void give(uint32_t s) {
+        const uint32_t s = free_;
+        std::memcpy(&free_, &shear_[3 * size_t(s)], sizeof free_);
         std::fill_n(&shear_[3 * size_t(s)], 3, 0.0);
-        free_.push_back(s);
+        return s;
+    }
+    // Hand a slot back; never allocates.
+    void give(uint32_t s) {
+        std::memcpy(&shear_[3 * size_t(s)], &free_, sizeof free_);
+        free_ = s;
     }
     double *shear(uint32_t s) { return &shear_[3 * size_t(s)]; }
     const double *shear(uint32_t s) const { return &shear_[3 * size_t(s)]; }
     size_t slots() const { return shear_.size() / 3; }
-    void reserve(size_t n) {
-        shear_.reserve(3 * n);
-        free_.reserve(n);
-    }
+    void reserve(size_t n) { shear_.reserve(3 * n); }
 
 private:
+    static constexpr uint32_t kNone = UINT32_MAX;
     std::vector<double> shear_;
-    std::vector<uint32_t> free_;
+    uint32_t free_ = kNone; // the first free slot
 };
 
 // The history of one listed pair as it was before an evaluation changed it.
