@@ -5,6 +5,7 @@
 #include <string>
 
 #include "error.hpp"
+#include "parallel.hpp"
 
 namespace gran {
 
@@ -93,14 +94,18 @@ namespace {
 struct Bins {
     std::vector<uint32_t> start, particles; // start: one per cell, plus an end
 
-    // Within a cell, particles come in id order: the binning then depends on the
-    // positions and ids alone, never on the storage order it starts from.
-    Bins(const Particles &p, const Grid &g) : start(g.total() + 1, 0), particles(p.size()) {
+    // Within a cell, particles come in id order when by_id (the binning then depends on
+    // the positions and ids alone, never on the storage order it starts from), and in
+    // storage order otherwise.
+    Bins(const Particles &p, const Grid &g, bool by_id) : start(g.total() + 1, 0), particles(p.size()) {
         const size_t n = p.size();
         for (size_t i = 0; i < n; ++i) ++start[cell_of(p, g, i) + 1];
         for (size_t c = 0; c < g.total(); ++c) start[c + 1] += start[c];
         std::vector<uint32_t> fill(start.begin(), start.end() - 1);
-        p.in_id_order([&](size_t, size_t i) { particles[fill[cell_of(p, g, i)]++] = static_cast<uint32_t>(i); });
+        const auto place = [&](size_t, size_t i) { particles[fill[cell_of(p, g, i)]++] = static_cast<uint32_t>(i); };
+        if (by_id) p.in_id_order(place);
+        else
+            for (size_t i = 0; i < n; ++i) place(i, i);
     }
     static size_t cell_of(const Particles &p, const Grid &g, size_t i) {
         const double *xi = &p.x[3 * i];
@@ -108,54 +113,58 @@ struct Bins {
     }
 };
 
-// Call visit(i, entry) once for each pair closer than Ri + Rj + skin, i being the
-// lower index and entry packing the partner j with the shift of j's image. Cells
-// are paired with a half stencil, so each pair of cells is searched once.
-// Frozen pairs are skipped.
-template <class Visit>
-void for_each_pair(const Particles &p, const Grid &g, const Bins &bins, const double (*shift)[3],
-                   double skin, Visit &&visit) {
-    for (long cz = 0; cz < g.cells[2]; ++cz)
-        for (long cy = 0; cy < g.cells[1]; ++cy)
-            for (long cx = 0; cx < g.cells[0]; ++cx) {
-                const size_t home = g.flat(cx, cy, cz);
-                const long ci[3] = {cx, cy, cz};
-                for (int offset = 13; offset < 27; ++offset) { // (0,0,0) and the 13 after it
-                    const int d[3] = {offset % 3 - 1, (offset / 3) % 3 - 1, offset / 9 - 1};
-                    long c[3];
-                    int s[3];
-                    bool inside = true;
-                    for (int a = 0; a < 3; ++a) {
-                        c[a] = ci[a] + d[a];
-                        s[a] = c[a] < 0 ? -1 : c[a] >= g.cells[a] ? 1 : 0;
-                        if (s[a] != 0 && !g.periodic[a]) inside = false;
-                        c[a] -= s[a] * g.cells[a];
-                    }
-                    if (!inside) continue;
-                    const uint32_t code = (s[0] + 1) + 3 * (s[1] + 1) + 9 * (s[2] + 1);
-                    const double *sh = shift[code];
-                    const size_t other = g.flat(c[0], c[1], c[2]);
-                    for (uint32_t ka = bins.start[home]; ka < bins.start[home + 1]; ++ka) {
-                        const uint32_t a = bins.particles[ka];
-                        const double *xa = &p.x[3 * a];
-                        const uint32_t kb0 = other == home ? ka + 1 : bins.start[other];
-                        for (uint32_t kb = kb0; kb < bins.start[other + 1]; ++kb) {
-                            const uint32_t b = bins.particles[kb];
-                            if (p.frozen[a] && p.frozen[b]) continue;
-                            const double cut = p.radius[a] + p.radius[b] + skin;
-                            double rsq = 0.0;
-                            for (int k = 0; k < 3; ++k) {
-                                const double del = xa[k] - (p.x[3 * b + k] + sh[k]);
-                                rsq += del * del;
-                            }
-                            if (!(rsq < cut * cut)) continue;
-                            // listed under the lower index; seen from b, the shift is negated
-                            if (a < b) visit(a, b | (code << 27));
-                            else visit(b, a | ((26 - code) << 27));
-                        }
-                    }
-                }
+// Append row i of the list to row: the partners j > i (storage order) whose image lies
+// closer than Ri + Rj + skin, each packed with the shift of its image, sorted by j.
+// Frozen pairs are left out. The 27 cells around i's are searched; a pair is examined
+// only from its lower index, so each distance is computed once. Returns how many of
+// the row's pairs touch.
+size_t search_row(const Particles &p, const Grid &g, const Bins &bins, const double (*shift)[3],
+                  double skin, uint32_t i, std::vector<uint32_t> &row) {
+    const size_t first = row.size();
+    const double *xi = &p.x[3 * i];
+    const long ci[3] = {g.cell_of(0, xi[0]), g.cell_of(1, xi[1]), g.cell_of(2, xi[2])};
+    size_t touching = 0;
+    for (int offset = 0; offset < 27; ++offset) {
+        const int d[3] = {offset % 3 - 1, (offset / 3) % 3 - 1, offset / 9 - 1};
+        long c[3];
+        int s[3];
+        bool inside = true;
+        for (int a = 0; a < 3; ++a) {
+            c[a] = ci[a] + d[a];
+            s[a] = c[a] < 0 ? -1 : c[a] >= g.cells[a] ? 1 : 0;
+            if (s[a] != 0 && !g.periodic[a]) inside = false;
+            c[a] -= s[a] * g.cells[a];
+        }
+        if (!inside) continue;
+        const uint32_t code = (s[0] + 1) + 3 * (s[1] + 1) + 9 * (s[2] + 1);
+        const double *sh = shift[code];
+        const size_t cell = g.flat(c[0], c[1], c[2]);
+        for (uint32_t k = bins.start[cell]; k < bins.start[cell + 1]; ++k) {
+            const uint32_t j = bins.particles[k];
+            if (j <= i || (p.frozen[i] && p.frozen[j])) continue;
+            const double radsum = p.radius[i] + p.radius[j];
+            const double cut = radsum + skin;
+            double rsq = 0.0;
+            for (int a = 0; a < 3; ++a) {
+                const double del = xi[a] - (p.x[3 * j + a] + sh[a]);
+                rsq += del * del;
             }
+            if (!(rsq < cut * cut)) continue;
+            row.push_back(j | (code << 27));
+            touching += rsq < radsum * radsum;
+        }
+    }
+    // Sorted by partner: the order in which forces are summed then does not depend on
+    // the grid, and so not on the skin. Rows are short: insertion sort.
+    uint32_t *r = row.data() + first;
+    const size_t len = row.size() - first;
+    for (size_t a = 1; a < len; ++a) {
+        const uint32_t e = r[a];
+        size_t b = a;
+        for (; b > 0 && NeighborList::partner(r[b - 1]) > NeighborList::partner(e); --b) r[b] = r[b - 1];
+        r[b] = e;
+    }
+    return touching;
 }
 
 } // namespace
@@ -164,7 +173,7 @@ std::vector<uint32_t> NeighborList::cell_order(const Particles &p, const Box &bo
     // cells one diameter wide, whatever the skin, so that the order is the same
     // for any skin
     const Grid g = make_grid(p, box, 0.0);
-    return Bins(p, g).particles;
+    return Bins(p, g, true).particles;
 }
 
 void NeighborList::release(const Particles &p) {
@@ -188,23 +197,51 @@ void NeighborList::release(const Particles &p) {
     std::vector<double>().swap(xhold_);
 }
 
-void NeighborList::build(const Particles &p, const Box &box, double skin, bool keep_history) {
-    release(p);
+void NeighborList::build(const Particles &p, const Box &box, double skin, bool keep_history,
+                         size_t threads) {
     const size_t n = p.size();
+    // Without a reordering since the last build, row i is still particle i's, and the
+    // history of each pair can be carried over by merging the old and new rows, both
+    // sorted by partner: the slots stay where they are.
+    const bool merge = keep_history && !slot_.empty() && rows() == n && carried_.empty();
+    if (!merge) release(p);
     for (int code = 0; code < 27; ++code) {
         const int s[3] = {code % 3 - 1, (code / 3) % 3 - 1, code / 9 - 1};
         for (int a = 0; a < 3; ++a) shift_[code][a] = s[a] == 0 ? 0.0 : s[a] * box.length(a);
     }
     const Grid g = make_grid(p, box, skin);
-    const Bins bins(p, g);
+    const Bins bins(p, g, false);
 
-    // one search collects the pairs, a counting sort by row lays them out
-    std::vector<uint64_t> pairs;
-    pairs.reserve(size_hint_ + size_hint_ / 8 + 16);
-    for_each_pair(p, g, bins, shift_, skin,
-                  [&](uint32_t i, uint32_t e) { pairs.push_back(uint64_t(i) << 32 | e); });
+    // Each block of rows is searched on its own, in parallel, then the blocks are laid
+    // end to end.
+    const RowBlocks blocks(n);
+    struct Block {
+        std::vector<uint32_t> entry, slot, vanished; // vanished: slots of pairs no longer listed
+        size_t touching = 0;
+    };
+    std::vector<Block> parts(blocks.count());
     std::vector<uint32_t> start(n + 1, 0);
-    for (const uint64_t pr : pairs) ++start[(pr >> 32) + 1];
+    const size_t hint = size_hint_ / std::max<size_t>(blocks.count(), 1);
+    for_each_item(threads, blocks.count(), [&](size_t b) {
+        Block &part = parts[b];
+        part.entry.reserve(hint + hint / 8 + 16);
+        for (size_t i = blocks.begin(b); i < blocks.end(b); ++i) {
+            const size_t first = part.entry.size();
+            part.touching += search_row(p, g, bins, shift_, skin, static_cast<uint32_t>(i), part.entry);
+            start[i + 1] = static_cast<uint32_t>(part.entry.size() - first);
+            if (!merge) continue;
+            part.slot.resize(part.entry.size(), kNoHistory);
+            size_t old = row_start_[i];
+            for (size_t e = first; e < part.entry.size(); ++e) {
+                const uint32_t j = partner(part.entry[e]);
+                for (; old < row_start_[i + 1] && partner(entry_[old]) < j; ++old)
+                    if (slot_[old] != kNoHistory) part.vanished.push_back(slot_[old]);
+                if (old < row_start_[i + 1] && partner(entry_[old]) == j) part.slot[e] = slot_[old++];
+            }
+            for (; old < row_start_[i + 1]; ++old)
+                if (slot_[old] != kNoHistory) part.vanished.push_back(slot_[old]);
+        }
+    });
     uint64_t total = 0;
     for (size_t i = 0; i < n; ++i) {
         total += start[i + 1];
@@ -212,70 +249,46 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
             fail(GRAN_ERR_NOMEM, "the neighbor list would exceed 2^32 pairs; use a smaller skin");
         start[i + 1] = static_cast<uint32_t>(total);
     }
-    std::vector<uint32_t> entry(start[n]);
-    {
-        std::vector<uint32_t> fill(start.begin(), start.end() - 1);
-        for (const uint64_t pr : pairs) entry[fill[pr >> 32]++] = static_cast<uint32_t>(pr);
-    }
-    std::vector<uint64_t>().swap(pairs);
-    // Rows sorted by partner: the order in which forces are summed then does not
-    // depend on the grid, and so not on the skin. Rows are short: insertion sort.
-    for (size_t i = 0; i < n; ++i) {
-        uint32_t *row = entry.data() + start[i];
-        const size_t len = start[i + 1] - start[i];
-        for (size_t a = 1; a < len; ++a) {
-            const uint32_t e = row[a];
-            size_t b = a;
-            for (; b > 0 && partner(row[b - 1]) > partner(e); --b) row[b] = row[b - 1];
-            row[b] = e;
-        }
-    }
+    std::vector<uint32_t> entry(start[n]), slot;
+    if (keep_history) slot.assign(entry.size(), kNoHistory);
+    for_each_item(threads, blocks.count(), [&](size_t b) {
+        Block &part = parts[b];
+        std::copy(part.entry.begin(), part.entry.end(), entry.begin() + start[blocks.begin(b)]);
+        if (merge) std::copy(part.slot.begin(), part.slot.end(), slot.begin() + start[blocks.begin(b)]);
+        std::vector<uint32_t>().swap(part.entry);
+        std::vector<uint32_t>().swap(part.slot);
+    });
 
-    std::vector<uint32_t> slot;
     std::vector<HistoryPool> pools;
-    if (keep_history) {
-        slot.assign(entry.size(), kNoHistory);
-        const RowBlocks blocks(n);
+    if (keep_history && !merge) {
         pools.resize(blocks.count());
-        // the pair is listed under its lower storage index, if it still is
-        const auto listed = [&](const CarriedHistory &c, uint32_t &i, size_t &e, double &sign) {
-            if (!p.live(c.lo) || !p.live(c.hi)) return false; // removed since
-            const uint32_t a = p.slot[static_cast<size_t>(c.lo)], b = p.slot[static_cast<size_t>(c.hi)];
-            i = std::min(a, b);
-            const uint32_t j = std::max(a, b);
-            sign = i == a ? 1.0 : -1.0; // the carried shear goes with x_lo - x_hi
-            for (e = start[i]; e < start[i + 1]; ++e)
-                if (partner(entry[e]) == j) return true;
-            return false;
-        };
         // room for the pairs that touch now, and some to spare, so that the pools seldom
         // grow between builds
-        std::vector<size_t> touching(pools.size(), 0);
-        for (size_t i = 0; i < n; ++i)
-            for (uint32_t e = start[i]; e < start[i + 1]; ++e) {
-                const uint32_t j = partner(entry[e]);
-                const double *sh = shift_[shift_code(entry[e])];
-                double rsq = 0.0;
-                for (int k = 0; k < 3; ++k) {
-                    const double d = p.x[3 * i + k] - (p.x[3 * j + k] + sh[k]);
-                    rsq += d * d;
+        for (size_t b = 0; b < pools.size(); ++b)
+            pools[b].reserve(parts[b].touching + parts[b].touching / 8 + 4);
+        for (const CarriedHistory &c : carried_) {
+            // the pair is listed under its lower storage index, if it still is
+            if (!p.live(c.lo) || !p.live(c.hi)) continue; // removed since
+            const uint32_t a = p.slot[static_cast<size_t>(c.lo)], b = p.slot[static_cast<size_t>(c.hi)];
+            const uint32_t i = std::min(a, b), j = std::max(a, b);
+            const double sign = i == a ? 1.0 : -1.0; // the carried shear goes with x_lo - x_hi
+            for (uint32_t e = start[i]; e < start[i + 1]; ++e)
+                if (partner(entry[e]) == j) {
+                    HistoryPool &pool = pools[blocks.of(i)];
+                    if (slot[e] == kNoHistory) slot[e] = pool.take();
+                    for (int k = 0; k < 3; ++k) pool.shear(slot[e])[k] = sign * c.shear[k];
                 }
-                const double radsum = p.radius[i] + p.radius[j];
-                touching[blocks.of(i)] += rsq < radsum * radsum;
-            }
-        for (size_t b = 0; b < pools.size(); ++b) pools[b].reserve(touching[b] + touching[b] / 8 + 4);
-        uint32_t i;
-        size_t e;
-        double sign;
-        for (const CarriedHistory &c : carried_)
-            if (listed(c, i, e, sign)) {
-                HistoryPool &pool = pools[blocks.of(i)];
-                if (slot[e] == kNoHistory) slot[e] = pool.take();
-                for (int k = 0; k < 3; ++k) pool.shear(slot[e])[k] = sign * c.shear[k];
-            }
+        }
     }
     std::vector<double> xhold(p.x.begin(), p.x.end());
 
+    // nothing below can fail
+    if (merge) {
+        pools.swap(pools_);
+        for (size_t b = 0; b < parts.size(); ++b)
+            for (const uint32_t s : parts[b].vanished) pools[b].give(s);
+    }
+    size_hint_ = entry.size();
     row_start_.swap(start);
     entry_.swap(entry);
     slot_.swap(slot);

@@ -88,7 +88,7 @@ public:
     // check_box(). Frozen-frozen pairs are left out, as with LAMMPS's neigh_modify
     // exclude, so their history does not outlast a rebuild. When keep_history, the history of pairs present before and after is
     // kept and new pairs start at zero; otherwise no history is stored.
-    void build(const Particles &p, const Box &box, double skin, bool keep_history);
+    void build(const Particles &p, const Box &box, double skin, bool keep_history, size_t threads);
 
     // Particle indices in the order of the cells (one diameter wide) they fall in:
     // a storage order with good locality for the search and the force loop.

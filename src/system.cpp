@@ -252,7 +252,7 @@ void System::rebuild_neighbors(bool reorder) {
         neighbors_.release(p_);
         p_.permute(order);
     }
-    neighbors_.build(p_, box_, skin_, law_.has_history());
+    neighbors_.build(p_, box_, skin_, law_.has_history(), threads_);
 }
 
 template <bool Track>
