@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <utility>
 
 #include "error.hpp"
 #include "parallel.hpp"
@@ -12,18 +13,24 @@ namespace gran {
 namespace {
 
 // Uniform cells at least as wide as the largest pair cutoff, so that all
-// partners of a particle lie in its own and the 26 adjacent cells.
+// partners of a particle lie in its own and the 26 adjacent cells. Cells are numbered
+// with the axis of the most cells varying slowest (z first on ties, then y): in that
+// order, as storage follows it, a slab of cells across that axis holds the fewest
+// particles, so that a pair's partners lie close by in storage, within the next block
+// of rows (see RowBlocks) in all but thin systems.
 struct Grid {
     double origin[3], inv_width[3];
     long cells[3];
     bool periodic[3];
+    int slow, middle, fast; // the axes, from slowest varying to fastest
 
     long cell_of(int axis, double x) const {
         const long c = static_cast<long>((x - origin[axis]) * inv_width[axis]);
         return std::clamp(c, 0L, cells[axis] - 1);
     }
     size_t flat(long cx, long cy, long cz) const {
-        return static_cast<size_t>((cz * cells[1] + cy) * cells[0] + cx);
+        const long c[3] = {cx, cy, cz};
+        return static_cast<size_t>((c[slow] * cells[middle] + c[middle]) * cells[fast] + c[fast]);
     }
     size_t total() const { return static_cast<size_t>(cells[0] * cells[1] * cells[2]); }
 };
@@ -71,6 +78,12 @@ Grid make_grid(const Particles &p, const Box &box, double skin) {
     }
     for (int a = 0; a < 3; ++a)
         g.inv_width[a] = extent[a] > 0.0 ? static_cast<double>(g.cells[a]) / extent[a] : 0.0;
+    int axes[3] = {2, 1, 0};
+    for (int k = 1; k < 3; ++k) // insertion sort: stable, and it does not allocate
+        for (int m = k; m > 0 && g.cells[axes[m]] > g.cells[axes[m - 1]]; --m) std::swap(axes[m], axes[m - 1]);
+    g.slow = axes[0];
+    g.middle = axes[1];
+    g.fast = axes[2];
     return g;
 }
 
@@ -212,34 +225,44 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     const Grid g = make_grid(p, box, skin);
     const Bins bins(p, g, false);
 
-    // Each block of rows is searched on its own, in parallel, then the blocks are laid
-    // end to end.
+    // The rows are searched in contiguous parts, one per thread, then the parts are laid
+    // end to end (a single part is taken as it is, without a copy).
     const RowBlocks blocks(n);
-    struct Block {
-        std::vector<uint32_t> entry, slot, vanished; // vanished: slots of pairs no longer listed
-        size_t touching = 0;
+    struct Part {
+        std::vector<uint32_t> entry, slot;
+        std::vector<std::pair<size_t, uint32_t>> vanished; // (block, slot) of pairs no longer listed
+        std::vector<size_t> touching;                      // per block, pairs that touch now
     };
-    std::vector<Block> parts(blocks.count());
+    const size_t part_count = std::max<size_t>(1, std::min(threads, blocks.count()));
+    std::vector<Part> parts(part_count);
+    std::vector<size_t> part_start(part_count + 1, 0); // first row of each part
+    for (size_t k = 0; k <= part_count; ++k)
+        part_start[k] = blocks.begin(blocks.count() * k / part_count);
+    part_start[part_count] = n;
     std::vector<uint32_t> start(n + 1, 0);
-    const size_t hint = size_hint_ / std::max<size_t>(blocks.count(), 1);
-    for_each_item(threads, blocks.count(), [&](size_t b) {
-        Block &part = parts[b];
-        part.entry.reserve(hint + hint / 8 + 16);
-        for (size_t i = blocks.begin(b); i < blocks.end(b); ++i) {
-            const size_t first = part.entry.size();
-            part.touching += search_row(p, g, bins, shift_, skin, static_cast<uint32_t>(i), part.entry);
-            start[i + 1] = static_cast<uint32_t>(part.entry.size() - first);
-            if (!merge) continue;
-            part.slot.resize(part.entry.size(), kNoHistory);
-            size_t old = row_start_[i];
-            for (size_t e = first; e < part.entry.size(); ++e) {
-                const uint32_t j = partner(part.entry[e]);
-                for (; old < row_start_[i + 1] && partner(entry_[old]) < j; ++old)
-                    if (slot_[old] != kNoHistory) part.vanished.push_back(slot_[old]);
-                if (old < row_start_[i + 1] && partner(entry_[old]) == j) part.slot[e] = slot_[old++];
+    for_chunks(part_count, part_count, [&](size_t, size_t first_part, size_t last_part) {
+        for (size_t k = first_part; k < last_part; ++k) {
+            Part &part = parts[k];
+            const size_t rows_here = part_start[k + 1] - part_start[k];
+            part.entry.reserve(size_hint_ * rows_here / std::max<size_t>(n, 1) + 16);
+            part.touching.assign(blocks.count(), 0);
+            for (size_t i = part_start[k]; i < part_start[k + 1]; ++i) {
+                const size_t first = part.entry.size();
+                part.touching[blocks.of(i)] +=
+                    search_row(p, g, bins, shift_, skin, static_cast<uint32_t>(i), part.entry);
+                start[i + 1] = static_cast<uint32_t>(part.entry.size() - first);
+                if (!merge) continue;
+                part.slot.resize(part.entry.size(), kNoHistory);
+                size_t old = row_start_[i];
+                for (size_t e = first; e < part.entry.size(); ++e) {
+                    const uint32_t j = partner(part.entry[e]);
+                    for (; old < row_start_[i + 1] && partner(entry_[old]) < j; ++old)
+                        if (slot_[old] != kNoHistory) part.vanished.push_back({blocks.of(i), slot_[old]});
+                    if (old < row_start_[i + 1] && partner(entry_[old]) == j) part.slot[e] = slot_[old++];
+                }
+                for (; old < row_start_[i + 1]; ++old)
+                    if (slot_[old] != kNoHistory) part.vanished.push_back({blocks.of(i), slot_[old]});
             }
-            for (; old < row_start_[i + 1]; ++old)
-                if (slot_[old] != kNoHistory) part.vanished.push_back(slot_[old]);
         }
     });
     uint64_t total = 0;
@@ -249,23 +272,35 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
             fail(GRAN_ERR_NOMEM, "the neighbor list would exceed 2^32 pairs; use a smaller skin");
         start[i + 1] = static_cast<uint32_t>(total);
     }
-    std::vector<uint32_t> entry(start[n]), slot;
-    if (keep_history) slot.assign(entry.size(), kNoHistory);
-    for_each_item(threads, blocks.count(), [&](size_t b) {
-        Block &part = parts[b];
-        std::copy(part.entry.begin(), part.entry.end(), entry.begin() + start[blocks.begin(b)]);
-        if (merge) std::copy(part.slot.begin(), part.slot.end(), slot.begin() + start[blocks.begin(b)]);
-        std::vector<uint32_t>().swap(part.entry);
-        std::vector<uint32_t>().swap(part.slot);
-    });
+    std::vector<uint32_t> entry, slot;
+    if (part_count == 1) {
+        entry.swap(parts[0].entry);
+        slot.swap(parts[0].slot);
+    } else {
+        entry.resize(start[n]);
+        if (merge) slot.resize(start[n]);
+        for_chunks(part_count, part_count, [&](size_t, size_t first_part, size_t last_part) {
+            for (size_t k = first_part; k < last_part; ++k) {
+                Part &part = parts[k];
+                std::copy(part.entry.begin(), part.entry.end(), entry.begin() + start[part_start[k]]);
+                std::copy(part.slot.begin(), part.slot.end(), slot.begin() + start[part_start[k]]);
+                std::vector<uint32_t>().swap(part.entry);
+                std::vector<uint32_t>().swap(part.slot);
+            }
+        });
+    }
+    if (keep_history && !merge) slot.assign(entry.size(), kNoHistory);
 
     std::vector<HistoryPool> pools;
     if (keep_history && !merge) {
         pools.resize(blocks.count());
         // room for the pairs that touch now, and some to spare, so that the pools seldom
         // grow between builds
-        for (size_t b = 0; b < pools.size(); ++b)
-            pools[b].reserve(parts[b].touching + parts[b].touching / 8 + 4);
+        for (size_t b = 0; b < pools.size(); ++b) {
+            size_t touching = 0;
+            for (const Part &part : parts) touching += part.touching[b];
+            pools[b].reserve(touching + touching / 8 + 4);
+        }
         for (const CarriedHistory &c : carried_) {
             // the pair is listed under its lower storage index, if it still is
             if (!p.live(c.lo) || !p.live(c.hi)) continue; // removed since
@@ -285,8 +320,8 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     // nothing below can fail
     if (merge) {
         pools.swap(pools_);
-        for (size_t b = 0; b < parts.size(); ++b)
-            for (const uint32_t s : parts[b].vanished) pools[b].give(s);
+        for (const Part &part : parts)
+            for (const auto &[block, s] : part.vanished) pools[block].give(s);
     }
     size_hint_ = entry.size();
     row_start_.swap(start);
