@@ -613,7 +613,13 @@ gran_status gran_set_types(gran_system *sys, const int32_t *types, size_t n) {
 }
 
 gran_status gran_get_types(const gran_system *sys, int32_t *types, size_t n) {
-    return copy_out(sys, types, n, &gran::Particles::type, "types");
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        need(types, "types");
+        need_capacity(sys, n, "types");
+        const gran::Particles &p = sys->sys.particles();
+        p.in_id_order([&](size_t k, size_t i) { types[k] = p.type_of(i); });
+    });
 }
 
 gran_status gran_set_frozen_type(gran_system *sys, int32_t type, int frozen) {
@@ -622,7 +628,9 @@ gran_status gran_set_frozen_type(gran_system *sys, int32_t type, int frozen) {
         sys->sys.require_mutable();
         need_flag(frozen, "frozen");
         const gran::Particles &p = sys->sys.particles();
-        if (std::find(p.type.begin(), p.type.end(), type) == p.type.end())
+        bool found = false;
+        for (size_t i = 0; i < p.size() && !found; ++i) found = p.type_of(i) == type;
+        if (!found)
             fail(GRAN_ERR_RANGE, "no particle has type " + std::to_string(type) +
                                      "; set types with gran_set_types first");
         sys->sys.set_frozen_type(type, frozen != 0);

@@ -439,7 +439,7 @@ void write_lammps_dump(const System &sys, const std::string &path, bool append) 
         const double *v = &p.v[3 * i], *w = &p.omega[3 * i], *f = &p.force[3 * i];
         const int64_t id = p.lammps_id(i) >= 0 ? p.lammps_id(i) : p.id[i] + 1;
         out.print("%lld %d %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n",
-                  static_cast<long long>(id), static_cast<int>(p.type[i]), p.radius[i], x[0], x[1], x[2], v[0],
+                  static_cast<long long>(id), static_cast<int>(p.type_of(i)), p.radius[i], x[0], x[1], x[2], v[0],
                   v[1], v[2], w[0], w[1], w[2], f[0], f[1], f[2]);
     });
     out.commit();

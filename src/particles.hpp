@@ -26,7 +26,7 @@ struct Particles {
     std::vector<double> radius, mass;
     std::vector<int64_t> id;
     std::vector<int32_t> image; // 3 per particle
-    std::vector<int32_t> type;
+    std::vector<int32_t> type; // or empty while every particle has type 0
     // The LAMMPS ids from a data file (-1 for particles added otherwise), or empty
     // while no particle has one: most systems never need them.
     std::vector<int64_t> external_id;
@@ -42,6 +42,7 @@ struct Particles {
 
     size_t size() const { return radius.size(); }
     int64_t lammps_id(size_t i) const { return external_id.empty() ? -1 : external_id[i]; }
+    int32_t type_of(size_t i) const { return type.empty() ? 0 : type[i]; }
     int64_t next_id() const { return static_cast<int64_t>(slot.size()); }
     bool live(int64_t i) const {
         return i >= 0 && static_cast<uint64_t>(i) < slot.size() && slot[static_cast<size_t>(i)] != kNoSlot;
@@ -68,7 +69,7 @@ struct Particles {
         grow(mass, n);
         grow(id, n);
         grow(image, 3 * n);
-        grow(type, n);
+        if (!type.empty()) grow(type, n);
         if (!external_id.empty()) grow(external_id, n, int64_t(-1));
         grow(frozen, n);
         if (!external.empty()) grow(external, 6 * n);
@@ -118,7 +119,7 @@ struct Particles {
         unsigned char flag_scratch[1];
         permute_field(id, 1, order, done, id_scratch);
         permute_field(image, 3, order, done, int_scratch);
-        permute_field(type, 1, order, done, int_scratch);
+        if (!type.empty()) permute_field(type, 1, order, done, int_scratch);
         if (!external_id.empty()) permute_field(external_id, 1, order, done, id_scratch);
         permute_field(frozen, 1, order, done, flag_scratch);
         if (!external.empty()) permute_field(external, 6, order, done, scratch.data());

@@ -209,13 +209,14 @@ void System::remove(const std::vector<size_t> &indices) {
 }
 
 void System::set_types(const int32_t *types) {
+    if (p_.type.empty()) p_.type.assign(p_.size(), 0); // the only step that can fail
     p_.scatter(p_.type, 1, types);
 }
 
 size_t System::set_frozen_type(int32_t type, bool frozen) {
     size_t count = 0;
     for (size_t i = 0; i < p_.size(); ++i)
-        if (p_.type[i] == type) {
+        if (p_.type_of(i) == type) {
             set_frozen(i, frozen);
             ++count;
         }

@@ -135,18 +135,16 @@ void System::add_particles(size_t n, const double *x, const double *v, const dou
             images[k] = static_cast<int32_t>(sum);
         }
     const bool first_lammps_ids = imported.external_id && p_.external_id.empty();
+    const bool first_types = imported.type && p_.type.empty();
     try {
         p_.resize(old_n + n);
         if (first_lammps_ids) p_.external_id.assign(old_n + n, -1);
+        if (first_types) p_.type.assign(old_n + n, 0);
+        p_.slot.reserve(p_.slot.size() + n);
     } catch (...) {
         p_.resize(old_n); // shrinking never allocates: back to the old state
         if (first_lammps_ids) std::vector<int64_t>().swap(p_.external_id);
-        throw;
-    }
-    try {
-        p_.slot.reserve(p_.slot.size() + n);
-    } catch (...) {
-        p_.resize(old_n);
+        if (first_types) std::vector<int32_t>().swap(p_.type);
         throw;
     }
     const int64_t first_id = p_.next_id();
@@ -715,7 +713,7 @@ void System::validate_restored() {
     sized(p_.mass.size(), 1, "masses");
     sized(p_.id.size(), 1, "ids");
     sized(p_.image.size(), 3, "images");
-    sized(p_.type.size(), 1, "types");
+    if (!p_.type.empty()) sized(p_.type.size(), 1, "types");
     if (!p_.external_id.empty()) sized(p_.external_id.size(), 1, "LAMMPS ids");
     sized(p_.frozen.size(), 1, "frozen flags");
     if (!p_.external.empty()) sized(p_.external.size(), 6, "external forces");

@@ -48,7 +48,7 @@ void write_vtk(const System &sys, const std::string &path) {
     begin(out, n, n, 0);
     out.print("<PointData Scalars=\"radius\" Vectors=\"velocity\">\n");
     data_array(out, "Int64", "id", 1, n, [&](size_t k) { out.print("%lld\n", static_cast<long long>(p.id[order[k]])); });
-    data_array(out, "Int32", "type", 1, n, [&](size_t k) { out.print("%d\n", static_cast<int>(p.type[order[k]])); });
+    data_array(out, "Int32", "type", 1, n, [&](size_t k) { out.print("%d\n", static_cast<int>(p.type_of(order[k]))); });
     data_array(out, "Float64", "radius", 1, n, [&](size_t k) { out.print("%.17g\n", p.radius[order[k]]); });
     data_array(out, "Float64", "velocity", 3, n, [&](size_t k) { vector3(out, &p.v[3 * order[k]]); });
     data_array(out, "Float64", "angular_velocity", 3, n, [&](size_t k) { vector3(out, &p.omega[3 * order[k]]); });

@@ -312,8 +312,9 @@ class TestBadInput(unittest.TestCase):
     def test_library_errors(self):
         with _system(2) as s:
             with self.assertRaises(gran.GranError) as cm:
-                s.set_threads(64)
+                s.set_threads(257)
             self.assertEqual(cm.exception.status, gran.Status.ERR_RANGE)
+            s.set_threads(2)
             s.set_threads(1)
             with self.assertRaises(gran.GranError) as cm:
                 s.set_box([0, 0, 0], [1, 1, 1])

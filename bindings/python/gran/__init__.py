@@ -558,7 +558,10 @@ class System:
         self._check(_L.gran_set_limit_damping(h, _flag(on, "on")), "set_limit_damping")
 
     def set_threads(self, nthreads: int) -> None:
-        """Set the number of threads (this build accepts only 1)."""
+        """Set the number of OpenMP threads that step this system (1 to 256, default 1).
+
+        Results are bit for bit the same for any count (see gran_set_threads in gran.h).
+        """
         h = self._handle("set_threads")
         self._check(_L.gran_set_threads(h, _integer(nthreads, "nthreads", 32)), "set_threads")
 
