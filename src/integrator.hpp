@@ -34,6 +34,30 @@ public:
         return p.frozen[i] ? 0.0 : dtfrotate_ / (p.radius[i] * p.radius[i] * p.mass[i]);
     }
 
+    // The kick factors of consecutive particles, formed again only when the mass, radius
+    // or frozen flag differs from the last particle's: a system of a few kinds of
+    // particles then divides rarely.
+    class Factors {
+    public:
+        explicit Factors(const VelocityVerlet &verlet) : verlet_(verlet) {}
+        void at(const Particles &p, size_t i, double &dtfm, double &dtirotate) {
+            if (p.mass[i] != mass_ || p.radius[i] != radius_ || p.frozen[i] != frozen_) {
+                mass_ = p.mass[i];
+                radius_ = p.radius[i];
+                frozen_ = p.frozen[i];
+                dtfm_ = verlet_.dtfm(p, i);
+                dtirotate_ = verlet_.dtirotate(p, i);
+            }
+            dtfm = dtfm_;
+            dtirotate = dtirotate_;
+        }
+
+    private:
+        const VelocityVerlet &verlet_;
+        double mass_ = -1.0, radius_ = -1.0, dtfm_ = 0.0, dtirotate_ = 0.0; // masses are > 0
+        unsigned char frozen_ = 0;
+    };
+
     // First half kick, then drift, on up to threads threads. In the same pass, compares
     // the new positions with held ones (3 per particle, or null for none). Returns
     // whether any particle moved farther than sqrt(trigger) from its held position.
@@ -43,8 +67,10 @@ public:
             double *x = p.x.data(), *v = p.v.data(), *w = p.omega.data();
             const double *f = p.force.data(), *tq = p.torque.data(), dtv = dtv_;
             bool far = false;
+            Factors factors(*this);
             for (size_t i = begin; i < end; ++i) {
-                const double dtfm_i = dtfm(p, i), dtirotate_i = dtirotate(p, i);
+                double dtfm_i, dtirotate_i;
+                factors.at(p, i, dtfm_i, dtirotate_i);
                 double d2 = 0.0;
                 for (int k = 0; k < 3; ++k) {
                     const size_t ik = 3 * i + k;
@@ -70,15 +96,21 @@ public:
         for_chunks(threads, p.size(), [&, fields](size_t t, size_t begin, size_t end) {
             double *v = p.v.data(), *w = p.omega.data();
             double *f = p.force.data(), *tq = p.torque.data();
+            const double limit = max_drift * max_drift, dtv = dtv_;
+            Factors factors(*this);
+            bool bad = false;
             for (size_t i = begin; i < end; ++i) {
                 if (fields) fields->apply(i, &f[3 * i], &tq[3 * i]);
-                const double dtfm_i = dtfm(p, i), dtirotate_i = dtirotate(p, i);
+                double dtfm_i, dtirotate_i;
+                factors.at(p, i, dtfm_i, dtirotate_i);
                 for (int k = 0; k < 3; ++k) {
                     v[3 * i + k] += dtfm_i * f[3 * i + k];
                     w[3 * i + k] += dtirotate_i * tq[3 * i + k];
                 }
+                bad |= !next_stable(&v[3 * i], &w[3 * i], &f[3 * i], &tq[3 * i], dtfm_i, dtirotate_i, dtv, limit);
             }
-            unstable[t] = first_unstable(p, max_drift, begin, end);
+            // a search only where the pass found something
+            if (bad) unstable[t] = first_unstable(p, max_drift, begin, end);
         });
         return *std::min_element(unstable.begin(), unstable.end());
     }
@@ -90,27 +122,26 @@ public:
                           size_t end = SIZE_MAX) const {
         end = std::min(end, p.size());
         const double limit = max_drift * max_drift;
-        // one pass without early exit, then a search only where it found something
-        bool bad = false;
-        for (size_t i = begin; i < end; ++i) bad |= !next_stable(p, i, limit);
-        if (bad)
-            for (size_t i = begin; i < end; ++i)
-                if (!p.frozen[i] && !next_stable(p, i, limit)) return i;
+        for (size_t i = begin; i < end; ++i)
+            if (!p.frozen[i] && !next_stable(&p.v[3 * i], &p.omega[3 * i], &p.force[3 * i], &p.torque[3 * i],
+                                             dtfm(p, i), dtirotate(p, i), dtv_, limit))
+                return i;
         return p.size();
     }
 
 private:
-    // The next half kick of particle i stays finite and drifts the particle by no more
-    // than sqrt(limit). (Frozen particles, whose factors are zero, always pass but for
-    // non-finite values, which first_unstable() does not blame on them.)
-    bool next_stable(const Particles &p, size_t i, double limit) const {
-        const double dtfm_i = dtfm(p, i), dtirotate_i = dtirotate(p, i);
+    // The next half kick of a particle (velocity v, spin w, force f, torque t, 3 each,
+    // and its kick factors) stays finite and drifts it by no more than sqrt(limit).
+    // (Frozen particles, whose factors are zero, always pass but for non-finite values,
+    // which first_unstable() does not blame on them.)
+    static bool next_stable(const double *v, const double *w, const double *f, const double *t,
+                            double dtfm, double dtirotate, double dtv, double limit) {
         double drift = 0.0;
         bool finite = true;
         for (int k = 0; k < 3; ++k) {
-            const double vk = p.v[3 * i + k] + dtfm_i * p.force[3 * i + k];
-            const double wk = p.omega[3 * i + k] + dtirotate_i * p.torque[3 * i + k];
-            drift += (dtv_ * vk) * (dtv_ * vk);
+            const double vk = v[k] + dtfm * f[k];
+            const double wk = w[k] + dtirotate * t[k];
+            drift += (dtv * vk) * (dtv * vk);
             finite = finite & std::isfinite(vk) & std::isfinite(wk);
         }
         return finite & (drift <= limit);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <string>
 #include <utility>
 
@@ -126,40 +127,65 @@ struct Bins {
     }
 };
 
+// The cells around one cell, with the image shift of each (27 or fewer on open axes).
+struct Stencil {
+    size_t cell = SIZE_MAX; // whose stencil this is
+    size_t count = 0;
+    size_t around[27];
+    uint32_t code[27];
+
+    void center(const Grid &g, const long ci[3]) {
+        count = 0;
+        for (int offset = 0; offset < 27; ++offset) {
+            const int d[3] = {offset % 3 - 1, (offset / 3) % 3 - 1, offset / 9 - 1};
+            long c[3];
+            int s[3];
+            bool inside = true;
+            for (int a = 0; a < 3; ++a) {
+                c[a] = ci[a] + d[a];
+                s[a] = c[a] < 0 ? -1 : c[a] >= g.cells[a] ? 1 : 0;
+                if (s[a] != 0 && !g.periodic[a]) inside = false;
+                c[a] -= s[a] * g.cells[a];
+            }
+            if (!inside) continue;
+            around[count] = g.flat(c[0], c[1], c[2]);
+            code[count++] = (s[0] + 1) + 3 * (s[1] + 1) + 9 * (s[2] + 1);
+        }
+    }
+};
+
 // Append row i of the list to row: the partners j > i (storage order) whose image lies
 // closer than Ri + Rj + skin, each packed with the shift of its image, sorted by j.
-// Frozen pairs are left out. The 27 cells around i's are searched; a pair is examined
-// only from its lower index, so each distance is computed once. Returns how many of
-// the row's pairs touch.
+// Frozen pairs are left out. The cells around i's are searched (stencil is kept from
+// row to row while they share a cell, as storage in cell order mostly does); a pair is
+// examined only from its lower index, so each distance is computed once. Returns how
+// many of the row's pairs touch.
 size_t search_row(const Particles &p, const Grid &g, const Bins &bins, const double (*shift)[3],
-                  double skin, uint32_t i, std::vector<uint32_t> &row) {
+                  double skin, uint32_t i, Stencil &stencil, std::vector<uint32_t> &row) {
     const size_t first = row.size();
-    const double *xi = &p.x[3 * i];
+    const double *x = p.x.data(), *radius = p.radius.data();
+    const double xi[3] = {x[3 * i], x[3 * i + 1], x[3 * i + 2]};
     const long ci[3] = {g.cell_of(0, xi[0]), g.cell_of(1, xi[1]), g.cell_of(2, xi[2])};
+    const size_t home = g.flat(ci[0], ci[1], ci[2]);
+    if (stencil.cell != home) {
+        stencil.center(g, ci);
+        stencil.cell = home;
+    }
+    const bool frozen_i = p.frozen[i];
+    const double radi = radius[i];
     size_t touching = 0;
-    for (int offset = 0; offset < 27; ++offset) {
-        const int d[3] = {offset % 3 - 1, (offset / 3) % 3 - 1, offset / 9 - 1};
-        long c[3];
-        int s[3];
-        bool inside = true;
-        for (int a = 0; a < 3; ++a) {
-            c[a] = ci[a] + d[a];
-            s[a] = c[a] < 0 ? -1 : c[a] >= g.cells[a] ? 1 : 0;
-            if (s[a] != 0 && !g.periodic[a]) inside = false;
-            c[a] -= s[a] * g.cells[a];
-        }
-        if (!inside) continue;
-        const uint32_t code = (s[0] + 1) + 3 * (s[1] + 1) + 9 * (s[2] + 1);
+    for (size_t c = 0; c < stencil.count; ++c) {
+        const uint32_t code = stencil.code[c];
         const double *sh = shift[code];
-        const size_t cell = g.flat(c[0], c[1], c[2]);
+        const size_t cell = stencil.around[c];
         for (uint32_t k = bins.start[cell]; k < bins.start[cell + 1]; ++k) {
             const uint32_t j = bins.particles[k];
-            if (j <= i || (p.frozen[i] && p.frozen[j])) continue;
-            const double radsum = p.radius[i] + p.radius[j];
+            if (j <= i || (frozen_i && p.frozen[j])) continue;
+            const double radsum = radi + radius[j];
             const double cut = radsum + skin;
             double rsq = 0.0;
             for (int a = 0; a < 3; ++a) {
-                const double del = xi[a] - (p.x[3 * j + a] + sh[a]);
+                const double del = xi[a] - (x[3 * j + a] + sh[a]);
                 rsq += del * del;
             }
             if (!(rsq < cut * cut)) continue;
@@ -246,10 +272,11 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
             const size_t rows_here = part_start[k + 1] - part_start[k];
             part.entry.reserve(size_hint_ * rows_here / std::max<size_t>(n, 1) + 16);
             part.touching.assign(blocks.count(), 0);
+            Stencil stencil;
             for (size_t i = part_start[k]; i < part_start[k + 1]; ++i) {
                 const size_t first = part.entry.size();
                 part.touching[blocks.of(i)] +=
-                    search_row(p, g, bins, shift_, skin, static_cast<uint32_t>(i), part.entry);
+                    search_row(p, g, bins, shift_, skin, static_cast<uint32_t>(i), stencil, part.entry);
                 start[i + 1] = static_cast<uint32_t>(part.entry.size() - first);
                 if (!merge) continue;
                 part.slot.resize(part.entry.size(), kNoHistory);

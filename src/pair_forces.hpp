@@ -178,9 +178,10 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
     scratch.contacts.assign(count, 0);
     if (saved || Track) threads = 1;
     for (size_t phase = 0; phase < 2; ++phase) {
-        const size_t in_phase = (count + 1 - phase) / 2;
-        for_each_item(threads, in_phase, [&](size_t k) {
-            const size_t b = phase + 2 * k;
+        // Each thread takes the blocks of one contiguous range of rows, the range it
+        // integrates, so that the particles' lines stay in its core's cache.
+        for_chunks(threads, count, [&](size_t, size_t first, size_t last) {
+          for (size_t b = first + (first % 2 != phase); b < last; b += 2) {
             scratch.spills[b].clear();
             const size_t reach = blocks.end(std::min(b + 1, count - 1));
             // Even blocks are the first to write their own particles and the next
@@ -193,6 +194,7 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
             const BlockOutput out{reach, arrays.pools ? &arrays.pools[b] : nullptr, &scratch.spills[b],
                                   saved, tracker, constants};
             scratch.contacts[b] = block_pairs<M, Track>(arrays, kp, blocks.begin(b), blocks.end(b), out);
+          }
         });
     }
     size_t contacts = 0;

@@ -27,7 +27,7 @@ inline size_t supported_threads() {
 
 // Call body(t, begin, end) for contiguous chunks of [0, n), one per thread t, or
 // once for all of it on the calling thread when threads <= 1 (no OpenMP team is then
-// started at all). For loops whose items cost about the same.
+// started at all).
 template <class Body> void for_chunks(size_t threads, size_t n, Body &&body) {
 #ifdef _OPENMP
     if (threads > 1 && n > 1) {
@@ -49,29 +49,6 @@ template <class Body> void for_chunks(size_t threads, size_t n, Body &&body) {
 #endif
     (void)threads;
     body(size_t(0), size_t(0), n);
-}
-
-// Call body(k) for each k in [0, n), handed out one at a time to whichever thread is
-// free: for items of uneven cost.
-template <class Body> void for_each_item(size_t threads, size_t n, Body &&body) {
-#ifdef _OPENMP
-    if (threads > 1 && n > 1) {
-        std::exception_ptr failure;
-#pragma omp parallel for schedule(dynamic, 1) num_threads(static_cast<int>(threads))
-        for (size_t k = 0; k < n; ++k) {
-            try {
-                body(k);
-            } catch (...) {
-#pragma omp critical(gran_failure)
-                failure = std::current_exception();
-            }
-        }
-        if (failure) std::rethrow_exception(failure);
-        return;
-    }
-#endif
-    (void)threads;
-    for (size_t k = 0; k < n; ++k) body(k);
 }
 
 } // namespace gran
