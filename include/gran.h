@@ -557,6 +557,41 @@ GRAN_API size_t gran_contact_count(const gran_system *sys);
  */
 GRAN_API size_t gran_neighbor_count(const gran_system *sys);
 
+/**
+ * @brief Where the time of gran_step() calls went, as LAMMPS's timing breakdown
+ *        (Pair, Neigh, Modify) reports it: wall-clock seconds since the system was
+ *        created or gran_reset_profile() was called. Not part of a checkpoint.
+ */
+typedef struct gran_profile {
+    int64_t steps;            /**< Steps taken. */
+    int64_t neighbor_builds;  /**< Neighbor-list builds, those of setups included. */
+    double pair_seconds;      /**< The pair loop: contact forces and history. */
+    double neighbor_seconds;  /**< Neighbor-list builds, with the storage reorderings. */
+    double integrate_seconds; /**< Kicks, drifts and the stability checks (and gravity and
+                                   held external forces, which the second kick adds when
+                                   no wall, callback or tracking comes between). */
+    double other_seconds;     /**< The rest of gran_step(): walls, callbacks, contact
+                                   tracking, the setup evaluation, ... */
+} gran_profile;
+
+/**
+ * @brief The time spent in gran_step() calls, by part (see #gran_profile).
+ * @param[in]  sys The system.
+ * @param[out] out Receives the profile.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL pointer.
+ */
+GRAN_API gran_status gran_get_profile(const gran_system *sys, gran_profile *out);
+
+/**
+ * @brief Start the profile (see gran_get_profile()) again from zero.
+ * @param[in,out] sys The system.
+ * @return ::GRAN_OK on success.
+ * @retval GRAN_ERR_INVALID NULL handle.
+ * @retval GRAN_ERR_STATE   Called from the post-force callback.
+ */
+GRAN_API gran_status gran_reset_profile(gran_system *sys);
+
 /** @} */
 
 /* ------------------------------------------------------------------------------------ */

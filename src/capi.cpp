@@ -434,6 +434,22 @@ size_t gran_contact_count(const gran_system *sys) { return sys ? sys->sys.contac
 
 size_t gran_neighbor_count(const gran_system *sys) { return sys ? sys->sys.neighbor_count() : 0; }
 
+gran_status gran_get_profile(const gran_system *sys, gran_profile *out) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        need(out, "out");
+        *out = sys->sys.profile();
+    });
+}
+
+gran_status gran_reset_profile(gran_system *sys) {
+    GRAN_REQUIRE_HANDLE(sys);
+    return guarded(sys, [&] {
+        sys->sys.require_mutable();
+        sys->sys.reset_profile();
+    });
+}
+
 // ---- walls ----------------------------------------------------------------------------
 
 gran_status gran_add_wall_plane(gran_system *sys, int axis, double position, int side,

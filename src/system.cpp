@@ -239,6 +239,13 @@ void System::require_ready() const {
 }
 
 void System::rebuild_neighbors(bool reorder) {
+    const double started = seconds_now();
+    struct Booked { // however it ends
+        gran_profile &profile;
+        double started;
+        ~Booked() { profile.neighbor_seconds += seconds_now() - started; }
+    } booked{profile_, started};
+    ++profile_.neighbor_builds;
     NeighborList::check_box(p_, box_, skin_);
     const size_t n = p_.size();
     for (size_t i = 0; i < n; ++i)
@@ -278,7 +285,9 @@ int System::compute_forces(bool shear_update, std::vector<SavedHistory> *saved, 
     const size_t n = p_.size();
     if (tracking_) tracker_.begin(n);
     const KernelParams kp = law_.kernel_params(dt_, shear_update);
+    const double started = seconds_now();
     tracking_ ? pair_dispatch<true>(kp, saved) : pair_dispatch<false>(kp, saved);
+    profile_.pair_seconds += seconds_now() - started;
     if (fields_in_kick) return 0;
     const FieldForces fields(p_, gravity_);
     for_chunks(threads_, n, [&](size_t, size_t begin, size_t end) {
@@ -396,13 +405,23 @@ void System::step(int64_t nsteps) {
             if (s.tracking_ && s.tracker_.evaluated()) s.ledger_.stepped(s.p_, s.box_, s.gravity_, s.tracker_);
         }
     } book_end{*this};
+    // whatever the named parts did not take of the call is booked as other
+    struct Timed {
+        gran_profile &p;
+        const double started = seconds_now(), named = p.pair_seconds + p.neighbor_seconds + p.integrate_seconds;
+        ~Timed() {
+            p.other_seconds += (seconds_now() - started) - (p.pair_seconds + p.neighbor_seconds + p.integrate_seconds - named);
+        }
+    } timed{profile_};
     if (needs_setup_) setup();
     else check_stable();
     progress_clock_ = seconds_now();
     progress_step_ = step_;
     for (int64_t s = 0; s < nsteps; ++s) {
         if (tracking_) ledger_.half_kick(p_, verlet_, tracker_, dt_);
+        double started = seconds_now();
         const bool moved_far = verlet_.initial(p_, neighbors_.held_positions(p_), 0.25 * skin_ * skin_, threads_);
+        profile_.integrate_seconds += seconds_now() - started;
         // Reordering on a fixed schedule, not at rebuilds, keeps the order of summation
         // independent of the skin (results are bitwise the same on open axes; on
         // periodic ones, wrapping only at rebuilds still rounds differently).
@@ -429,7 +448,10 @@ void System::step(int64_t nsteps) {
         }
         // the second half kick checks the next step's first one as it goes
         const FieldForces fields(p_, gravity_);
+        started = seconds_now();
         const size_t unstable = verlet_.final(p_, deferred ? &fields : nullptr, 0.5 * skin_, threads_);
+        profile_.integrate_seconds += seconds_now() - started;
+        ++profile_.steps;
         ++step_;
         time_ += dt_;
         if (verdict)

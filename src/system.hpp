@@ -114,6 +114,8 @@ public:
     double current_time() const { return time_; }
     size_t contact_count() const { return contacts_; }
     size_t neighbor_count() const { return neighbors_.size(); }
+    const gran_profile &profile() const { return profile_; }
+    void reset_profile() { profile_ = gran_profile(); }
 
     // checkpoint.cpp saves and restores everything, private state included
     template <class Archive> friend void transfer(Archive &, System &);
@@ -160,6 +162,7 @@ private:
     NeighborList neighbors_;
     VelocityVerlet verlet_;
     size_t threads_ = 1;
+    gran_profile profile_ = gran_profile();
     PairScratch pair_scratch_;
     double dt_ = 0.0;
     double skin_ = 0.1;

@@ -12,6 +12,7 @@
 #include "support.h"
 
 #include <limits.h>
+#include <time.h>
 
 /* ------------------------------------------------------------------------------------ */
 /* Fixture */
@@ -1095,6 +1096,50 @@ static void test_set_threads(void **state) {
 }
 
 /* ------------------------------------------------------------------------------------ */
+/* Profile */
+
+static int reset_in_callback(gran_system *sys, void *user) {
+    *(gran_status *)user = gran_reset_profile(sys);
+    return 0;
+}
+
+/* The profile counts the steps and builds taken, splits no more time than the calls took,
+ * and starts again from zero when reset; NULLs and a reset from the callback are refused. */
+static void test_profile_counts_the_steps(void **state) {
+    fixture *f = *state;
+    gran_profile p;
+    assert_ok(gran_get_profile(f->sys, &p), f->sys);
+    assert_int_equal(p.steps, 0);
+    assert_int_equal(p.neighbor_builds, 0);
+    const clock_t started = clock();
+    assert_ok(gran_step(f->sys, 30), f->sys);
+    assert_ok(gran_step(f->sys, 20), f->sys);
+    const double elapsed = (double)(clock() - started) / CLOCKS_PER_SEC;
+    assert_ok(gran_get_profile(f->sys, &p), f->sys);
+    assert_int_equal(p.steps, 50);
+    assert_true(p.neighbor_builds >= 1); /* the setup's, at least */
+    const double parts[4] = {p.pair_seconds, p.neighbor_seconds, p.integrate_seconds, p.other_seconds};
+    double total = 0.0;
+    for (int k = 0; k < 4; ++k) {
+        assert_true(parts[k] >= 0.0);
+        total += parts[k];
+    }
+    assert_true(p.pair_seconds > 0.0 && p.integrate_seconds > 0.0 && p.neighbor_seconds > 0.0);
+    assert_true(total <= 2.0 * elapsed + 0.01); /* wall clock against CPU time: loosely */
+    assert_ok(gran_reset_profile(f->sys), f->sys);
+    assert_ok(gran_get_profile(f->sys, &p), f->sys);
+    assert_int_equal(p.steps, 0);
+    assert_true(p.pair_seconds == 0.0 && p.other_seconds == 0.0);
+    assert_null_handle(gran_reset_profile(NULL));
+    assert_null_handle(gran_get_profile(NULL, &p));
+    assert_status_msg(gran_get_profile(f->sys, NULL), GRAN_ERR_INVALID, f->sys, "out");
+    gran_status inside = GRAN_OK;
+    assert_ok(gran_set_post_force_callback(f->sys, reset_in_callback, &inside), f->sys);
+    assert_ok(gran_step(f->sys, 1), f->sys);
+    assert_int_equal(inside, GRAN_ERR_STATE);
+}
+
+/* ------------------------------------------------------------------------------------ */
 /* Stepping */
 
 /* gran_step refused for want of configuration: the message names each missing call and
@@ -1395,6 +1440,7 @@ int main(void) {
         STANDARD(test_bulk_setters_reject_wrong_count),
         /* threads */
         STANDARD(test_set_threads),
+        STANDARD(test_profile_counts_the_steps),
         /* stepping */
         EMPTY(test_step_before_configuration_names_missing_calls),
         EMPTY(test_step_with_particles_before_configuration_changes_nothing),

@@ -85,6 +85,12 @@ module gran
         real(c_double) :: work_walls, work_external, injected, initial, balance_error
     end type gran_energy_t
 
+    !> struct gran_profile: where the time of gran_step calls went, in wall-clock seconds.
+    type, bind(c), public :: gran_profile_t
+        integer(c_int64_t) :: steps, neighbor_builds
+        real(c_double) :: pair_seconds, neighbor_seconds, integrate_seconds, other_seconds
+    end type gran_profile_t
+
     !> The post-force callback (gran_post_force_fn), called after every force evaluation
     !> of gran_step: write it as a bind(c) function with this interface. sys is the system
     !> being stepped (gran_callback_system(sys) gives a handle to it, for the getters and
@@ -145,6 +151,7 @@ module gran
     public :: gran_get_ids, gran_get_positions, gran_get_images, gran_get_velocities
     public :: gran_get_omegas, gran_get_forces, gran_get_torques, gran_get_radii
     public :: gran_get_masses, gran_get_energy, gran_contact_count, gran_neighbor_count
+    public :: gran_get_profile, gran_reset_profile
     public :: gran_read_lammps_data, gran_find_lammps_id, gran_get_lammps_ids
     public :: gran_write_lammps_dump, gran_write_vtk, gran_write_vtk_walls
     public :: gran_save, gran_load, gran_save_buffer, gran_load_buffer
@@ -408,6 +415,17 @@ module gran
             import :: c_ptr, c_size_t
             type(c_ptr), value :: sys
             integer(c_size_t) :: n
+        end function
+        function c_gran_get_profile(sys, p) bind(c, name='gran_get_profile') result(st)
+            import :: c_ptr, c_int, gran_profile_t
+            type(c_ptr), value :: sys
+            type(gran_profile_t), intent(inout) :: p
+            integer(c_int) :: st
+        end function
+        function c_gran_reset_profile(sys) bind(c, name='gran_reset_profile') result(st)
+            import :: c_ptr, c_int
+            type(c_ptr), value :: sys
+            integer(c_int) :: st
         end function
         ! ---- input and output
         function c_gran_read_lammps_data(sys, path, added) &
@@ -1295,6 +1313,22 @@ contains
         integer(c_int64_t) :: n
         n = int(c_gran_neighbor_count(sys%ptr), c_int64_t)
     end function gran_neighbor_count
+
+    subroutine gran_get_profile(sys, p, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        type(gran_profile_t), intent(out) :: p
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        p = gran_profile_t(0, 0, 0, 0, 0, 0)
+        call check(sys, c_gran_get_profile(sys%ptr, p), 'gran_get_profile', stat, errmsg)
+    end subroutine gran_get_profile
+
+    subroutine gran_reset_profile(sys, stat, errmsg)
+        type(gran_system_t), intent(in) :: sys
+        integer, intent(out), optional :: stat
+        character(len=*), intent(inout), optional :: errmsg
+        call check(sys, c_gran_reset_profile(sys%ptr), 'gran_reset_profile', stat, errmsg)
+    end subroutine gran_reset_profile
 
     ! ---- input and output ----------------------------------------------------------
     ! LAMMPS data files in, LAMMPS dumps and VTK files out; files are written atomically

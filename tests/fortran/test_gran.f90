@@ -702,6 +702,7 @@ contains
         real(c_double), parameter :: v0 = 1
         type(gran_system_t) :: sys
         type(gran_energy_t) :: e
+        type(gran_profile_t) :: p
         real(c_double) :: v(3, 1), ke0, lost
         integer :: st
         character(len=300) :: msg
@@ -721,6 +722,12 @@ contains
         call expect(abs(v(1, 1) - 5 * v0 / 7) < 1d-9, 'sliding sphere ends at 5/7 v0')
         call expect(abs(lost / (2 * ke0 / 7) - 1) < 1d-9 .and. &
             abs(e%balance_error) < 1d-10 * ke0, 'energy budget: 2/7 lost, balanced')
+        call gran_get_profile(sys, p)
+        call expect(p%steps == 22000 .and. p%neighbor_builds >= 2 .and. p%pair_seconds >= 0, &
+            'profile counts the steps and builds')
+        call gran_reset_profile(sys)
+        call gran_get_profile(sys, p)
+        call expect(p%steps == 0 .and. p%pair_seconds == 0, 'profile starts again from zero')
         call gran_destroy(sys)
     end subroutine test_energy_budget
 

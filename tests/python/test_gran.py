@@ -326,6 +326,13 @@ class TestBadInput(unittest.TestCase):
             s.set_skin(0.2)
             s.step(1)
             self.assertGreaterEqual(s.neighbor_count, 0)
+            p = s.profile
+            self.assertEqual(p.steps, 1)
+            self.assertGreaterEqual(p.neighbor_builds, 1)
+            self.assertGreaterEqual(min(p.pair_seconds, p.neighbor_seconds, p.integrate_seconds,
+                                        p.other_seconds), 0.0)
+            s.reset_profile()
+            self.assertEqual(s.profile.steps, 0)
         with gran.System() as s:
             with self.assertRaises(gran.GranError) as cm:
                 s.step(1)

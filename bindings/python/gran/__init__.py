@@ -40,7 +40,7 @@ from . import _lib
 
 __all__ = [
     "GranError", "ClosedSystemError", "Status", "Model", "Energy", "ContactKind", "Contact",
-    "EnergyBudget", "WallMotion", "Progress", "System",
+    "EnergyBudget", "WallMotion", "Progress", "Profile", "System",
     "model_from_name", "model_name", "status_string", "library_version",
     "library_version_number", "library_path", "HAVE_NUMPY", "__version__",
 ]
@@ -117,6 +117,11 @@ Contact = namedtuple("Contact", [name for name, _ in _lib.gran_contact._fields_]
 #: is kinetic + elastic + gravitational + dissipated - work = initial + injected, and
 #: ``balance_error`` is its left side minus its right side.
 EnergyBudget = namedtuple("EnergyBudget", [name for name, _ in _lib.gran_energy._fields_])
+
+#: Where the time of :meth:`System.step` calls went (struct gran_profile), from
+#: :attr:`System.profile`: step and neighbor-build counts, and wall-clock seconds in the
+#: pair loop, neighbor builds, integration and the rest.
+Profile = namedtuple("Profile", [name for name, _ in _lib.gran_profile._fields_])
 
 #: A wall's displacement from where it was added and its velocity, from
 #: :meth:`System.wall_motion`.
@@ -662,6 +667,18 @@ class System:
     def neighbor_count(self) -> int:
         """Pairs in the neighbor list at the last rebuild."""
         return int(_L.gran_neighbor_count(self._handle("neighbor_count")))
+
+    @property
+    def profile(self) -> Profile:
+        """Where the time of step() calls went since creation or reset_profile()."""
+        h = self._handle("profile")
+        p = _lib.gran_profile()
+        self._check(_L.gran_get_profile(h, byref(p)), "profile")
+        return Profile._make(getattr(p, name) for name in Profile._fields)
+
+    def reset_profile(self) -> None:
+        """Start the profile again from zero."""
+        self._check(_L.gran_reset_profile(self._handle("reset_profile")), "reset_profile")
 
     def _get(self, fn: Any, code: str, width: int, name: str) -> Any:
         h = self._handle(name)

@@ -56,6 +56,13 @@ class gran_energy(Structure):
         "balance_error")]
 
 
+class gran_profile(Structure):
+    """struct gran_profile: where gran_step's time went (C layout)."""
+    _fields_ = [("steps", c_int64), ("neighbor_builds", c_int64)] + [
+        (name, c_double) for name in ("pair_seconds", "neighbor_seconds", "integrate_seconds",
+                                      "other_seconds")]
+
+
 class gran_progress(Structure):
     """struct gran_progress: what a progress callback is told (C layout)."""
     _fields_ = [
@@ -117,6 +124,8 @@ PROTOTYPES = {
     "gran_get_energy": (_status, [_sys_p, _c_double_p, _c_double_p]),
     "gran_contact_count": (c_size_t, [_sys_p]),
     "gran_neighbor_count": (c_size_t, [_sys_p]),
+    "gran_get_profile": (_status, [_sys_p, POINTER(gran_profile)]),
+    "gran_reset_profile": (_status, [_sys_p]),
     # input and output
     "gran_read_lammps_data": (_status, [_sys_p, c_char_p, _c_size_p]),
     "gran_find_lammps_id": (_status, [_sys_p, c_int64, _c_int64_p]),
