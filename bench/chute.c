@@ -74,7 +74,7 @@ static double uniform(void) {
 }
 
 /* tilt: gravity angle in degrees; dt and gamma_n differ while the bed settles. */
-static gran_system *make_chute(const state *s, double tilt, double dt, double gamma_n) {
+static gran_system *make_chute(const state *s, double tilt, double dt, double gamma_n, gran_model model) {
     gran_system *sys = NULL;
     const int periodic[3] = {1, 1, 0};
     const double theta = tilt * M_PI / 180.0;
@@ -89,7 +89,11 @@ static gran_system *make_chute(const state *s, double tilt, double dt, double ga
     check(gran_set_timestep(sys, dt), sys, "gran_set_timestep");
     check(gran_set_skin(sys, 0.1), sys, "gran_set_skin");
     check(gran_set_gravity(sys, g), sys, "gran_set_gravity");
-    check(gran_set_pair_style(sys, GRAN_HOOKE_HISTORY, 2e5, gamma_n, 0.5, 0), sys, "pair style");
+    /* Hertz contacts are as stiff as the Hooke ones at an overlap of 5e-4, about the
+       flow's typical one (kn f(delta) = 2e5 with f = sqrt(delta / 4)), so that both laws
+       flow alike and are timed on a like number of contacts */
+    const double kn = model == GRAN_HERTZ_HISTORY ? 2e5 / sqrt(5e-4 / 4.0) : 2e5;
+    check(gran_set_pair_style(sys, model, kn, gamma_n, 0.5, 0), sys, "pair style");
     check(gran_add_particles(sys, s->n, s->x, s->v, s->omega, radius, density, NULL), sys,
           "gran_add_particles");
     for (size_t i = 0; i < s->n; ++i)
@@ -197,7 +201,7 @@ static void report(const gran_system *sys) {
  * flowing, and run with the benchmark's own parameters. */
 static void build_cache(void) {
     state lattice = initial_lattice();
-    gran_system *sys = make_chute(&lattice, 0.0, 2.5e-4, 500.0);
+    gran_system *sys = make_chute(&lattice, 0.0, 2.5e-4, 500.0, GRAN_HOOKE_HISTORY);
     release(&lattice);
     printf("building the dense flowing state once (cached in %s)\n", CACHE);
     for (int k = 0; k < 5; ++k) {
@@ -215,7 +219,7 @@ static void build_cache(void) {
             const double depth = 1.0 - fmax(settled.x[3 * i + 2], 0.0) / top;
             settled.v[3 * i] = 10.0 * (1.0 - depth * sqrt(depth));
         }
-    sys = make_chute(&settled, 26.0, 1e-4, 50.0);
+    sys = make_chute(&settled, 26.0, 1e-4, 50.0, GRAN_HOOKE_HISTORY);
     release(&settled);
     for (int k = 0; k < 5; ++k) {
         check(gran_step(sys, FLOW_STEPS / 5), sys, "flowing");
@@ -279,6 +283,71 @@ static double lammps_reference(const state *s) {
     return steps == TIMED_STEPS ? 1e9 * seconds / ((double)s->n * steps) : 0.0;
 }
 
+/* What one timed run measured. */
+typedef struct {
+    double ns, fastest;   /* ns per particle-step over all blocks, and in the fastest */
+    double neighbor_share; /* of the step time, in neighbor-list builds */
+    double contacts, neighbors; /* per particle */
+    double peak;          /* bytes per particle, when asked for */
+} timing;
+
+/* The state run with a model on a number of threads: 100 warm-up steps (contact history
+   forms again), then TIMED_STEPS in blocks of 100, the fastest of which is the figure
+   least disturbed by other load on a shared machine. With memory, the peak resident
+   memory of the timed steps is measured too (the first run only: later systems reuse
+   the freed memory of earlier ones). With tracking, contact tracking is on. */
+static timing timed_run(const state *s, gran_model model, int threads, int tracking, int memory) {
+    const double baseline = proc_status_bytes("VmRSS:");
+    gran_system *sys = make_chute(s, 26.0, 1e-4, 50.0, model);
+    const double n = (double)s->n;
+    check(gran_set_threads(sys, threads), sys, "threads");
+    check(gran_track_contacts(sys, tracking), sys, "tracking");
+    check(gran_step(sys, 100), sys, "warm-up");
+    reset_peak_rss();
+    check(gran_reset_profile(sys), sys, "profile");
+    timing t = {0, 1e300, 0, 0, 0, 0};
+    double elapsed = 0.0;
+    for (int block = 0; block < TIMED_STEPS / 100; ++block) {
+        const double t0 = now();
+        check(gran_step(sys, 100), sys, "timed run");
+        const double dt = now() - t0;
+        elapsed += dt;
+        if (dt < t.fastest) t.fastest = dt;
+    }
+    gran_profile profile;
+    check(gran_get_profile(sys, &profile), sys, "profile");
+    t.ns = 1e9 * elapsed / (n * TIMED_STEPS);
+    t.fastest = 1e9 * t.fastest / (n * 100);
+    t.neighbor_share = profile.neighbor_seconds /
+                       (profile.pair_seconds + profile.neighbor_seconds + profile.integrate_seconds +
+                        profile.other_seconds);
+    t.contacts = (double)gran_contact_count(sys) / n;
+    t.neighbors = (double)gran_neighbor_count(sys) / n;
+    if (memory) t.peak = (proc_status_bytes("VmHWM:") - baseline) / n;
+    gran_destroy(sys);
+    return t;
+}
+
+static void print_run(const char *what, int threads, const timing *t) {
+    printf("  %-20s %7d %12.1f %14.1f %13.1f%% %11.3f %12.3f\n", what, threads, t->ns, t->fastest,
+           100.0 * t->neighbor_share, t->contacts, t->neighbors);
+}
+
+static void cpu_model(char *out, size_t size) {
+    FILE *f = fopen("/proc/cpuinfo", "r");
+    char line[256];
+    snprintf(out, size, "unknown CPU");
+    if (!f) return;
+    while (fgets(line, sizeof line, f))
+        if (strncmp(line, "model name", 10) == 0) {
+            const char *colon = strchr(line, ':');
+            if (colon) snprintf(out, size, "%s", colon + 2);
+            out[strcspn(out, "\n")] = 0;
+            break;
+        }
+    fclose(f);
+}
+
 int main(void) {
     state s;
     if (!load(&s)) {
@@ -288,51 +357,30 @@ int main(void) {
             return 1;
         }
     }
+    char cpu[128];
+    cpu_model(cpu, sizeof cpu);
+    printf("chute flow, %zu particles, %d steps timed, %s\n", s.n, TIMED_STEPS, cpu);
+    printf("  %-20s %7s %12s %14s %14s %11s %12s\n", "pair style", "threads", "ns/p-step",
+           "fastest block", "neighbor time", "contacts/p", "neighbors/p");
+    const timing hooke1 = timed_run(&s, GRAN_HOOKE_HISTORY, 1, 0, 1);
+    print_run("gran/hooke/history", 1, &hooke1);
+    const timing hooke2 = timed_run(&s, GRAN_HOOKE_HISTORY, 2, 0, 0);
+    print_run("gran/hooke/history", 2, &hooke2);
+    const timing hertz1 = timed_run(&s, GRAN_HERTZ_HISTORY, 1, 0, 0);
+    print_run("gran/hertz/history", 1, &hertz1);
+    const timing hertz2 = timed_run(&s, GRAN_HERTZ_HISTORY, 2, 0, 0);
+    print_run("gran/hertz/history", 2, &hertz2);
+    const timing tracked = timed_run(&s, GRAN_HOOKE_HISTORY, 1, 1, 0);
+    print_run("  with tracking", 1, &tracked);
+    printf("  2 threads over 1 (fastest blocks): hooke %.2f x, hertz %.2f x; hertz over hooke %.2f\n",
+           hooke1.fastest / hooke2.fastest, hertz1.fastest / hertz2.fastest, hertz1.fastest / hooke1.fastest);
+    printf("  contact tracking costs %.2f x (fastest blocks)\n", tracked.fastest / hooke1.fastest);
+    printf("  peak bytes per particle %.0f (timed steps, gran/hooke/history, 1 thread)\n", hooke1.peak);
     const double reference = lammps_reference(&s);
-    const double baseline = proc_status_bytes("VmRSS:");
-    gran_system *sys = make_chute(&s, 26.0, 1e-4, 50.0);
-    if (getenv("GRAN_BENCH_THREADS")) check(gran_set_threads(sys, atoi(getenv("GRAN_BENCH_THREADS"))), sys, "threads");
-    const size_t n = s.n;
-    release(&s);
-    check(gran_step(sys, 100), sys, "warm-up"); /* contact history forms again */
-    reset_peak_rss();
-
-    /* 1000 steps in blocks of 100: the total, and the fastest block, which is the
-       figure least disturbed by other load on a shared machine */
-    double elapsed = 0.0, best = 1e300;
-    for (int block = 0; block < TIMED_STEPS / 100; ++block) {
-        const double t0 = now();
-        check(gran_step(sys, 100), sys, "timed run");
-        const double dt = now() - t0;
-        elapsed += dt;
-        if (dt < best) best = dt;
-    }
-    const double peak = proc_status_bytes("VmHWM:");
-
-    printf("chute flow, %zu particles, gran/hooke/history, %d steps\n", n, TIMED_STEPS);
-    printf("  contacts per particle      %.3f\n", (double)gran_contact_count(sys) / n);
-    printf("  neighbors per particle     %.3f  (half list, within d + skin)\n",
-           (double)gran_neighbor_count(sys) / n);
-    printf("  ns per particle-step       %.1f  (fastest 100-step block %.1f)\n",
-           1e9 * elapsed / ((double)n * TIMED_STEPS), 1e9 * best / ((double)n * 100));
     if (reference > 0.0)
-        printf("  LAMMPS on the same state   %.1f ns per particle-step (Debian lmp, serial); "
-               "time ratio LAMMPS/libgran %.2f\n",
-               reference, reference / (1e9 * elapsed / ((double)n * TIMED_STEPS)));
-    printf("  peak bytes per particle    %.0f  (peak RSS %.1f MiB less %.1f MiB before the system)\n",
-           (peak - baseline) / n, peak / 1048576.0, baseline / 1048576.0);
-
-    /* the price of gran_track_contacts: fastest 100-step block, against the same above */
-    check(gran_track_contacts(sys, 1), sys, "tracking");
-    check(gran_step(sys, 10), sys, "tracked warm-up");
-    double tracked = 1e300;
-    for (int block = 0; block < 3; ++block) {
-        const double t0 = now();
-        check(gran_step(sys, 100), sys, "tracked run");
-        if (now() - t0 < tracked) tracked = now() - t0;
-    }
-    printf("  with contact tracking      %.1f ns per particle-step, fastest block (%.2f x untracked)\n",
-           1e9 * tracked / ((double)n * 100), tracked / best);
-    gran_destroy(sys);
+        printf("  LAMMPS on the same state: %.1f ns per particle-step (Debian lmp, serial "
+               "gran/hooke/history); LAMMPS / libgran on 1 thread %.2f (over all blocks)\n",
+               reference, reference / hooke1.ns);
+    release(&s);
     return 0;
 }

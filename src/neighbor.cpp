@@ -178,9 +178,10 @@ size_t search_row(const Particles &p, const Grid &g, const Bins &bins, const dou
         const uint32_t code = stencil.code[c];
         const double *sh = shift[code];
         const size_t cell = stencil.around[c];
-        for (uint32_t k = bins.start[cell]; k < bins.start[cell + 1]; ++k) {
-            const uint32_t j = bins.particles[k];
-            if (j <= i || (frozen_i && p.frozen[j])) continue;
+        // a cell lists its particles in storage order, so those after i end it
+        for (uint32_t k = bins.start[cell + 1]; k > bins.start[cell] && bins.particles[k - 1] > i; --k) {
+            const uint32_t j = bins.particles[k - 1];
+            if (frozen_i && p.frozen[j]) continue;
             const double radsum = radi + radius[j];
             const double cut = radsum + skin;
             double rsq = 0.0;
