@@ -132,6 +132,7 @@ cross-check: build/examples/pour build/examples/pour_fortran $(SHARED) | deps-te
 memcheck: all $(TESTS) fortran-memcheck
 	@status=0; for t in $(TESTS); do echo "== valgrind $$t"; \
 	  (cd build/tests && GRAN_TEST_QUICK=1 valgrind --error-exitcode=99 --leak-check=full \
+	    --suppressions=$(CURDIR)/tests/valgrind.supp \
 	    --show-leak-kinds=definite,indirect,possible --errors-for-leak-kinds=definite,indirect,possible \
 	    -q ./$$(basename $$t)) || status=1; done; exit $$status
 
@@ -160,11 +161,11 @@ TSAN_OBJS := $(SRCS:src/%.cpp=build/tsan/obj/%.o)
 
 build/tsan/obj/%.o: src/%.cpp $(wildcard src/*.hpp) include/gran.h
 	@mkdir -p $(dir $@)
-	$(CXX) -O1 -g -fsanitize=thread $(GRAN_CXXFLAGS) -c $< -o $@
+	$(CXX) -O1 -g -fsanitize=thread $(GRAN_CXXFLAGS) $(OPENMP) -c $< -o $@
 
 build/tsan/test_threads: tests/test_threads.c $(TEST_SUPPORT) include/gran.h $(TSAN_OBJS) | deps-test
 	@mkdir -p $(dir $@)
-	$(CC) -O1 -g -fsanitize=thread $(TEST_CFLAGS) -pthread $< $(TSAN_OBJS) -o $@ -lcmocka -lstdc++ -lm
+	$(CC) -O1 -g -fsanitize=thread $(TEST_CFLAGS) -pthread $< $(TSAN_OBJS) -o $@ -lcmocka $(LDLIBS_CXX)
 
 tsan: build/tsan/test_threads
 	TSAN_OPTIONS=halt_on_error=1:exitcode=66 ./build/tsan/test_threads
@@ -183,7 +184,7 @@ deps-fuzz:
 
 build/fuzz/obj/%.o: src/%.cpp $(wildcard src/*.hpp) include/gran.h | deps-fuzz
 	@mkdir -p $(dir $@)
-	$(FUZZ_CXX) -O1 -g -fsanitize=fuzzer-no-link $(FUZZ_SAN) $(GRAN_CXXFLAGS) -c $< -o $@
+	$(FUZZ_CXX) -O1 -g -fsanitize=fuzzer-no-link $(FUZZ_SAN) $(GRAN_CXXFLAGS) -Wno-unknown-pragmas -c $< -o $@
 
 build/fuzz/%: fuzz/%.c include/gran.h $(FUZZ_OBJS) | deps-fuzz
 	$(FUZZ_CXX) -O1 -g -fsanitize=fuzzer $(FUZZ_SAN) -Iinclude -x c $< -x none $(FUZZ_OBJS) -o $@ -lm

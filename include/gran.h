@@ -21,7 +21,8 @@
  * caller until gran_destroy(). The library keeps no global mutable state: distinct systems
  * may be used from different threads at the same time. One system must not be used from
  * two threads at once, not even for queries, since every call records its error message in
- * the system.
+ * the system. Within a system, gran_set_threads() lets gran_step() use OpenMP threads;
+ * results are bit for bit the same for any thread count.
  *
  * **Units.** Any consistent set (reduced units with m = d = g = 1, or SI).
  */
