@@ -289,6 +289,7 @@ typedef struct {
     double neighbor_share; /* of the step time, in neighbor-list builds */
     double contacts, neighbors; /* per particle */
     double peak;          /* bytes per particle, when asked for */
+    double parts[4];      /* ns per particle-step: pair, neighbor, integrate, other */
 } timing;
 
 /* The state run with a model on a number of threads: 100 warm-up steps (contact history
@@ -305,7 +306,7 @@ static timing timed_run(const state *s, gran_model model, int threads, int track
     check(gran_step(sys, 100), sys, "warm-up");
     reset_peak_rss();
     check(gran_reset_profile(sys), sys, "profile");
-    timing t = {0, 1e300, 0, 0, 0, 0};
+    timing t = {0, 1e300, 0, 0, 0, 0, {0, 0, 0, 0}};
     double elapsed = 0.0;
     for (int block = 0; block < TIMED_STEPS / 100; ++block) {
         const double t0 = now();
@@ -321,6 +322,9 @@ static timing timed_run(const state *s, gran_model model, int threads, int track
     t.neighbor_share = profile.neighbor_seconds /
                        (profile.pair_seconds + profile.neighbor_seconds + profile.integrate_seconds +
                         profile.other_seconds);
+    const double seconds[4] = {profile.pair_seconds, profile.neighbor_seconds,
+                               profile.integrate_seconds, profile.other_seconds};
+    for (int k = 0; k < 4; ++k) t.parts[k] = 1e9 * seconds[k] / (n * TIMED_STEPS);
     t.contacts = (double)gran_contact_count(sys) / n;
     t.neighbors = (double)gran_neighbor_count(sys) / n;
     if (memory) t.peak = (proc_status_bytes("VmHWM:") - baseline) / n;
@@ -375,6 +379,9 @@ int main(void) {
     printf("  2 threads over 1 (fastest blocks): hooke %.2f x, hertz %.2f x; hertz over hooke %.2f\n",
            hooke1.fastest / hooke2.fastest, hertz1.fastest / hertz2.fastest, hertz1.fastest / hooke1.fastest);
     printf("  contact tracking costs %.2f x (fastest blocks)\n", tracked.fastest / hooke1.fastest);
+    printf("  gran/hooke/history on 1 thread, ns per particle-step (gran_get_profile): pair %.1f, "
+           "neighbor %.1f, integrate %.1f, other %.1f\n",
+           hooke1.parts[0], hooke1.parts[1], hooke1.parts[2], hooke1.parts[3]);
     printf("  peak bytes per particle %.0f (timed steps, gran/hooke/history, 1 thread)\n", hooke1.peak);
     const double reference = lammps_reference(&s);
     if (reference > 0.0)
