@@ -35,7 +35,7 @@
 /** @brief Major version: changes only when the ABI breaks. */
 #define GRAN_VERSION_MAJOR 0
 /** @brief Minor version: new functionality, ABI compatible. */
-#define GRAN_VERSION_MINOR 2
+#define GRAN_VERSION_MINOR 3
 /** @brief Patch version: fixes only. */
 #define GRAN_VERSION_PATCH 0
 /** @brief The version as one number, MAJOR*10000 + MINOR*100 + PATCH. */
