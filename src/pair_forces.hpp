@@ -130,6 +130,40 @@ inline size_t block_pairs(const PairArrays &a, const KernelParams kp, size_t beg
     const uint32_t *entries = a.entries, *row_start = a.row_start, *slots = a.slots;
     size_t contacts = 0;
 
+    // Touching pairs are gathered in batches and then handed to the contact law in the
+    // same order, fetching ahead what the next ones will need: a contact's cost is
+    // mostly waiting for its partner's velocity, spin, force and torque.
+    struct Touching {
+        size_t i, e;
+        uint32_t j;
+        double del[3], rsq;
+    };
+    constexpr size_t kBatch = 128, kAhead = 6;
+    Touching batch[kBatch];
+    size_t batched = 0;
+    const auto fetch = [&](const Touching &t) {
+        const size_t j3 = 3 * size_t(t.j);
+        __builtin_prefetch(&a.v[j3]);
+        __builtin_prefetch(&a.v[j3 + 2]);
+        __builtin_prefetch(&a.w[j3]);
+        __builtin_prefetch(&a.w[j3 + 2]);
+        __builtin_prefetch(&a.f[j3], 1);
+        __builtin_prefetch(&a.f[j3 + 2], 1);
+        __builtin_prefetch(&a.t[j3], 1);
+        __builtin_prefetch(&a.t[j3 + 2], 1);
+        __builtin_prefetch(&a.mass[t.j]);
+    };
+    const auto flush = [&] {
+        for (size_t k = 0; k < batched && k < kAhead; ++k) fetch(batch[k]);
+        for (size_t k = 0; k < batched; ++k) {
+            if (k + kAhead < batched) fetch(batch[k + kAhead]);
+            const Touching &t = batch[k];
+            touching_pair<M, Track>(a, kp, out, t.i, t.j, t.e, t.del, t.rsq);
+        }
+        contacts += batched;
+        batched = 0;
+    };
+
     for (size_t i = begin; i < end; ++i) {
         const double xi[3] = {x[3 * i], x[3 * i + 1], x[3 * i + 2]};
         const double radi = radius[i];
@@ -148,13 +182,14 @@ inline size_t block_pairs(const PairArrays &a, const KernelParams kp, size_t beg
             const double rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
             const double radsum = radi + radius[j];
             if (rsq < radsum * radsum) {
-                touching_pair<M, Track>(a, kp, out, i, j, e, del, rsq);
-                ++contacts;
+                batch[batched++] = {i, e, j, {del[0], del[1], del[2]}, rsq};
+                if (batched == kBatch) flush();
             } else if (M != GRAN_HOOKE && slots[e] != NeighborList::kNoHistory) {
                 opened_pair<Track>(a, out, i, e);
             }
         }
     }
+    flush();
     return contacts;
 }
 

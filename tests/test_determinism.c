@@ -62,13 +62,15 @@ static unsigned char *checkpoint(const gran_system *sys, size_t *size) {
 static void run_config(const config *c) {
     const int steps = test_quick() ? 300 : 1500;
     gran_system *reference = build(c, 1);
-    assert_ok(gran_step(reference, steps), reference);
+    assert_ok(gran_step(reference, steps / 3), reference);
+    const double contacts = (double)gran_contact_count(reference) / PARTICLES;
+    assert_ok(gran_step(reference, steps - steps / 3), reference);
     size_t reference_size;
     unsigned char *expected = checkpoint(reference, &reference_size);
-    const double contacts = (double)gran_contact_count(reference) / PARTICLES;
-    print_message("%s%s%s%s: %.2f contacts per particle after %d steps\n",
+    print_message("%s%s%s%s: %.2f contacts per particle after %d steps, %.2f after %d\n",
                   gran_model_name(c->model), c->periodic_z ? ", periodic z" : "",
-                  c->walls ? ", walls" : "", c->tracking ? ", tracked" : "", contacts, steps);
+                  c->walls ? ", walls" : "", c->tracking ? ", tracked" : "", contacts, steps / 3,
+                  (double)gran_contact_count(reference) / PARTICLES, steps);
     assert_true(contacts > 0.3); /* dense: most particles interact */
     for (int threads = 2; threads <= MAX_THREADS; ++threads) {
         gran_system *sys = build(c, threads);
