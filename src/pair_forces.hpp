@@ -213,8 +213,12 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
     scratch.contacts.assign(count, 0);
     if (saved || Track) threads = 1;
     for (size_t phase = 0; phase < 2; ++phase) {
-        // Each thread takes the blocks of one contiguous range of rows, the range it
-        // integrates, so that the particles' lines stay in its core's cache.
+        // Each thread takes the blocks of one contiguous range of rows, so that the
+        // particles' lines stay in its core's cache; the ranges hold like numbers of
+        // listed pairs, as dense and dilute regions cost differently.
+        const auto pairs_before = [&](size_t b) {
+            return b < count ? size_t(list.row_starts()[blocks.begin(b)]) : list.size();
+        };
         for_chunks(threads, count, [&](size_t, size_t first, size_t last) {
           for (size_t b = first + (first % 2 != phase); b < last; b += 2) {
             scratch.spills[b].clear();
@@ -230,7 +234,7 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
                                   saved, tracker, constants};
             scratch.contacts[b] = block_pairs<M, Track>(arrays, kp, blocks.begin(b), blocks.end(b), out);
           }
-        });
+        }, pairs_before);
     }
     size_t contacts = 0;
     for (size_t b = 0; b < count; ++b) {

@@ -25,19 +25,36 @@ inline size_t supported_threads() {
 #endif
 }
 
-// Call body(t, begin, end) for contiguous chunks of [0, n), one per thread t, or
-// once for all of it on the calling thread when threads <= 1 (no OpenMP team is then
-// started at all).
-template <class Body> void for_chunks(size_t threads, size_t n, Body &&body) {
+// The first k in [0, n] with weight(k) >= target, for weight(k) nondecreasing: the
+// cumulative weight of items [0, k).
+template <class Weight> size_t split_at(size_t n, double target, const Weight &weight) {
+    size_t lo = 0, hi = n;
+    while (lo < hi) {
+        const size_t mid = lo + (hi - lo) / 2;
+        if (weight(mid) < target) lo = mid + 1;
+        else hi = mid;
+    }
+    return lo;
+}
+
+// Call body(t, begin, end) for contiguous chunks of [0, n), one per thread t, or once
+// for all of it on the calling thread when threads <= 1 (no OpenMP team is then started
+// at all). weight(k), the cumulative cost of items [0, k), balances the chunks; without
+// one they hold equal numbers of items.
+template <class Body, class Weight>
+void for_chunks(size_t threads, size_t n, Body &&body, const Weight &weight) {
 #ifdef _OPENMP
     if (threads > 1 && n > 1) {
         std::exception_ptr failure;
+        const double total = static_cast<double>(weight(n));
 #pragma omp parallel num_threads(static_cast<int>(threads))
         {
             const size_t t = static_cast<size_t>(omp_get_thread_num());
             const size_t count = static_cast<size_t>(omp_get_num_threads());
+            const size_t begin = t == 0 ? 0 : split_at(n, total * double(t) / double(count), weight);
+            const size_t end = t + 1 == count ? n : split_at(n, total * double(t + 1) / double(count), weight);
             try {
-                body(t, n * t / count, n * (t + 1) / count);
+                body(t, begin, end);
             } catch (...) {
 #pragma omp critical(gran_failure)
                 failure = std::current_exception();
@@ -48,7 +65,12 @@ template <class Body> void for_chunks(size_t threads, size_t n, Body &&body) {
     }
 #endif
     (void)threads;
+    (void)weight;
     body(size_t(0), size_t(0), n);
+}
+
+template <class Body> void for_chunks(size_t threads, size_t n, Body &&body) {
+    for_chunks(threads, n, body, [](size_t k) { return k; });
 }
 
 } // namespace gran
