@@ -59,9 +59,11 @@ public:
     };
 
     // First half kick, then drift, on up to threads threads. In the same pass, compares
-    // the new positions with held ones (3 per particle, or null for none). Returns
-    // whether any particle moved farther than sqrt(trigger) from its held position.
-    bool initial(Particles &p, const double *held, double trigger, size_t threads) const {
+    // the new positions with held ones (3 per particle, or null for none), when check.
+    // Returns whether any particle moved farther than sqrt(trigger) from its held
+    // position (always, without held ones; never, without check).
+    bool initial(Particles &p, const double *held, bool check, double trigger, size_t threads) const {
+        if (!check) held = nullptr;
         std::array<unsigned char, kMaxThreads> moved{};
         for_chunks(threads, p.size(), [&, held, trigger](size_t t, size_t begin, size_t end) {
             double *x = p.x.data(), *v = p.v.data(), *w = p.omega.data();
@@ -84,14 +86,22 @@ public:
             }
             moved[t] = far;
         });
+        if (!check) return false;
         return !held || std::find(moved.begin(), moved.end(), 1) != moved.end();
     }
 
     // Second half kick, on up to threads threads, after completing each particle's force
     // with fields, when given (see FieldForces). In the same pass, checks the next step
     // as first_unstable() does, and returns what it would.
-    size_t final(Particles &p, const FieldForces *fields, double max_drift, size_t threads) const {
+    // What final() found of the next step: its first unstable particle (size() if none)
+    // and the square of the farthest any particle will drift.
+    struct Next {
+        size_t unstable;
+        double drift_sq;
+    };
+    Next final(Particles &p, const FieldForces *fields, double max_drift, size_t threads) const {
         std::array<size_t, kMaxThreads> unstable;
+        std::array<double, kMaxThreads> farthest{};
         unstable.fill(p.size());
         for_chunks(threads, p.size(), [&, fields](size_t t, size_t begin, size_t end) {
             double *v = p.v.data(), *w = p.omega.data();
@@ -99,6 +109,7 @@ public:
             const double limit = max_drift * max_drift, dtv = dtv_;
             Factors factors(*this);
             bool bad = false;
+            double far_sq = 0.0;
             for (size_t i = begin; i < end; ++i) {
                 if (fields) fields->apply(i, &f[3 * i], &tq[3 * i]);
                 double dtfm_i, dtirotate_i;
@@ -107,12 +118,17 @@ public:
                     v[3 * i + k] += dtfm_i * f[3 * i + k];
                     w[3 * i + k] += dtirotate_i * tq[3 * i + k];
                 }
-                bad |= !next_stable(&v[3 * i], &w[3 * i], &f[3 * i], &tq[3 * i], dtfm_i, dtirotate_i, dtv, limit);
+                const double d2 = next_drift_sq(&v[3 * i], &w[3 * i], &f[3 * i], &tq[3 * i], dtfm_i,
+                                                dtirotate_i, dtv);
+                bad |= !(d2 <= limit);
+                far_sq = std::max(far_sq, d2);
             }
+            farthest[t] = far_sq;
             // a search only where the pass found something
             if (bad) unstable[t] = first_unstable(p, max_drift, begin, end);
         });
-        return *std::min_element(unstable.begin(), unstable.end());
+        return {*std::min_element(unstable.begin(), unstable.end()),
+                *std::max_element(farthest.begin(), farthest.end())};
     }
 
     // The first free particle in [begin, end) whose next half kick and drift would move
@@ -123,19 +139,19 @@ public:
         end = std::min(end, p.size());
         const double limit = max_drift * max_drift;
         for (size_t i = begin; i < end; ++i)
-            if (!p.frozen[i] && !next_stable(&p.v[3 * i], &p.omega[3 * i], &p.force[3 * i], &p.torque[3 * i],
-                                             dtfm(p, i), dtirotate(p, i), dtv_, limit))
+            if (!p.frozen[i] && !(next_drift_sq(&p.v[3 * i], &p.omega[3 * i], &p.force[3 * i], &p.torque[3 * i],
+                                                dtfm(p, i), dtirotate(p, i), dtv_) <= limit))
                 return i;
         return p.size();
     }
 
 private:
-    // The next half kick of a particle (velocity v, spin w, force f, torque t, 3 each,
-    // and its kick factors) stays finite and drifts it by no more than sqrt(limit).
-    // (Frozen particles, whose factors are zero, always pass but for non-finite values,
-    // which first_unstable() does not blame on them.)
-    static bool next_stable(const double *v, const double *w, const double *f, const double *t,
-                            double dtfm, double dtirotate, double dtv, double limit) {
+    // The square of how far the next half kick and drift of a particle (velocity v, spin
+    // w, force f, torque t, 3 each, and its kick factors) move it, or infinity if they
+    // give a non-finite velocity or spin. (Frozen particles, whose factors are zero, do
+    // not move; first_unstable() does not blame non-finite values on them.)
+    static double next_drift_sq(const double *v, const double *w, const double *f, const double *t,
+                                double dtfm, double dtirotate, double dtv) {
         double drift = 0.0;
         bool finite = true;
         for (int k = 0; k < 3; ++k) {
@@ -144,7 +160,7 @@ private:
             drift += (dtv * vk) * (dtv * vk);
             finite = finite & std::isfinite(vk) & std::isfinite(wk);
         }
-        return finite & (drift <= limit);
+        return finite ? drift : HUGE_VAL;
     }
 
     double dtv_ = 0.0, dtf_ = 0.0, dtfrotate_ = 0.0;

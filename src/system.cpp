@@ -258,6 +258,7 @@ void System::rebuild_neighbors(bool reorder) {
         p_.permute(order);
     }
     neighbors_.build(p_, box_, skin_, law_.has_history(), threads_);
+    drift_bound_ = 0.0;
 }
 
 template <bool Track>
@@ -420,7 +421,13 @@ void System::step(int64_t nsteps) {
     for (int64_t s = 0; s < nsteps; ++s) {
         if (tracking_) ledger_.half_kick(p_, verlet_, tracker_, dt_);
         double started = seconds_now();
-        const bool moved_far = verlet_.initial(p_, neighbors_.held_positions(p_), 0.25 * skin_ * skin_, threads_);
+        // Each particle has moved at most drift_bound_ since the last build, and this
+        // step's drift adds at most the farthest the last kick foresaw: while that stays
+        // well under skin/2, the positions need no comparison with the held ones.
+        if (s > 0) drift_bound_ += std::sqrt(next_.drift_sq);
+        else drift_bound_ = HUGE_VAL; // (the first step of a call: not foreseen)
+        const bool check = !(drift_bound_ < 0.45 * skin_);
+        const bool moved_far = verlet_.initial(p_, neighbors_.held_positions(p_), check, 0.25 * skin_ * skin_, threads_);
         profile_.integrate_seconds += seconds_now() - started;
         // Reordering on a fixed schedule, not at rebuilds, keeps the order of summation
         // independent of the skin (results are bitwise the same on open axes; on
@@ -449,7 +456,8 @@ void System::step(int64_t nsteps) {
         // the second half kick checks the next step's first one as it goes
         const FieldForces fields(p_, gravity_);
         started = seconds_now();
-        const size_t unstable = verlet_.final(p_, deferred ? &fields : nullptr, 0.5 * skin_, threads_);
+        next_ = verlet_.final(p_, deferred ? &fields : nullptr, 0.5 * skin_, threads_);
+        const size_t unstable = next_.unstable;
         profile_.integrate_seconds += seconds_now() - started;
         ++profile_.steps;
         ++step_;
