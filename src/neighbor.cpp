@@ -134,7 +134,19 @@ struct Stencil {
     size_t around[27];
     uint32_t code[27];
 
-    void center(const Grid &g, const long ci[3]) {
+    void center(const Grid &g, const long ci[3], size_t home) {
+        bool interior = true;
+        for (int a = 0; a < 3; ++a) interior = interior && ci[a] > 0 && ci[a] + 1 < g.cells[a];
+        if (interior) { // the common case: no wrapping, no edge, the offsets of any cell
+            const long step[3] = {long(g.flat(1, 0, 0)), long(g.flat(0, 1, 0)), long(g.flat(0, 0, 1))};
+            for (int offset = 0; offset < 27; ++offset) {
+                const int d[3] = {offset % 3 - 1, (offset / 3) % 3 - 1, offset / 9 - 1};
+                around[offset] = static_cast<size_t>(long(home) + d[0] * step[0] + d[1] * step[1] + d[2] * step[2]);
+                code[offset] = NeighborList::kNoShift;
+            }
+            count = 27;
+            return;
+        }
         count = 0;
         for (int offset = 0; offset < 27; ++offset) {
             const int d[3] = {offset % 3 - 1, (offset / 3) % 3 - 1, offset / 9 - 1};
@@ -168,7 +180,7 @@ size_t search_row(const Particles &p, const Grid &g, const Bins &bins, const dou
     const long ci[3] = {g.cell_of(0, xi[0]), g.cell_of(1, xi[1]), g.cell_of(2, xi[2])};
     const size_t home = g.flat(ci[0], ci[1], ci[2]);
     if (stencil.cell != home) {
-        stencil.center(g, ci);
+        stencil.center(g, ci, home);
         stencil.cell = home;
     }
     const bool frozen_i = p.frozen[i];
@@ -343,7 +355,10 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
                 }
         }
     }
-    std::vector<double> xhold(p.x.begin(), p.x.end());
+    std::vector<double> xhold(p.x.size());
+    for_chunks(threads, n, [&](size_t, size_t begin, size_t end) {
+        std::copy(p.x.begin() + 3 * begin, p.x.begin() + 3 * end, xhold.begin() + 3 * begin);
+    });
 
     // nothing below can fail
     if (merge) {

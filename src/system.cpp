@@ -247,9 +247,12 @@ void System::rebuild_neighbors(bool reorder) {
     } booked{profile_, started};
     ++profile_.neighbor_builds;
     NeighborList::check_box(p_, box_, skin_);
-    const size_t n = p_.size();
-    for (size_t i = 0; i < n; ++i)
-        for (int a = 0; a < 3; ++a) box_.wrap(a, p_.x[3 * i + a], p_.image[3 * i + a]);
+    for_chunks(threads_, p_.size(), [&](size_t, size_t begin, size_t end) {
+        double *x = p_.x.data();
+        int32_t *image = p_.image.data();
+        for (size_t i = begin; i < end; ++i)
+            for (int a = 0; a < 3; ++a) box_.wrap(a, x[3 * i + a], image[3 * i + a]);
+    });
     if (reorder) {
         // particles in cell order, for locality in the search and the force loop;
         // history is keyed by ids meanwhile, so it survives the reordering
