@@ -427,14 +427,22 @@ int main(void) {
            "timed steps, and from gran_create on (with setup)\n");
     printf("%9s %5s %5s %9s %10s %7s %9s %7s %7s %10s\n", "particles", "tiles", "steps", "KE/p",
            "contacts/p", "neigh/p", "ns/p-step", "fastest", "bytes/p", "with setup");
+    /* The cases run in turn, twice over, and each keeps its faster round: load on a shared
+       machine comes and goes over minutes, and would otherwise weigh on whichever size
+       happened to run then. */
+    enum { ROUNDS = 2 };
     result r[NCASES];
-    for (int k = 0; k < runs; ++k) {
-        const job jb = {&t, CASES[k]};
-        in_child(measure, &jb, &r[k], sizeof r[k]);
-        printf("%9zu %2dx%-2d %5d %9.2g %10.3f %7.3f %9.1f %7.1f %7.0f %10.0f\n", r[k].n,
-               CASES[k].tiles_x, CASES[k].tiles_y, CASES[k].timed_steps, r[k].ke, r[k].contacts,
-               r[k].neighbors, r[k].ns_total, r[k].ns_best, r[k].bytes_timed, r[k].bytes_setup);
-    }
+    for (int round = 0; round < ROUNDS; ++round)
+        for (int k = 0; k < runs; ++k) {
+            const job jb = {&t, CASES[k]};
+            result measured;
+            in_child(measure, &jb, &measured, sizeof measured);
+            printf("%9zu %2dx%-2d %5d %9.2g %10.3f %7.3f %9.1f %7.1f %7.0f %10.0f\n", measured.n,
+                   CASES[k].tiles_x, CASES[k].tiles_y, CASES[k].timed_steps, measured.ke,
+                   measured.contacts, measured.neighbors, measured.ns_total, measured.ns_best,
+                   measured.bytes_timed, measured.bytes_setup);
+            if (round == 0 || measured.ns_best < r[k].ns_best) r[k] = measured;
+        }
     tile_release(&t);
 
     double slowest = 0.0, fastest = INFINITY;
@@ -442,7 +450,7 @@ int main(void) {
         slowest = fmax(slowest, r[k].ns_best);
         fastest = fmin(fastest, r[k].ns_best);
     }
-    printf("slowest / fastest ns per particle-step (fastest blocks): %.2f  (target <= 1.3)\n",
+    printf("slowest / fastest ns per particle-step (fastest blocks, the faster round of each): %.2f  (target <= 1.3)\n",
            slowest / fastest);
     const result *largest = &r[runs - 1];
     printf("bytes per particle at %zu particles: %.0f over the timed steps, %.0f with setup "
