@@ -113,8 +113,29 @@ template <class A> void transfer(A &a, Particles &p) {
     a(p.mass, "masses");
     a(p.id, "ids");
     a(p.image, "images");
-    a(p.type, "types");
-    a(p.external_id, "LAMMPS ids");
+    // Format 1 holds types and LAMMPS ids for every particle; a system that has none
+    // stores none in memory (0 and -1 for all), and gets none back from such a file.
+    constexpr bool saving = std::is_same<A, Writer>::value;
+    if (saving) {
+        std::vector<int32_t> types(p.size());
+        std::vector<int64_t> lammps_ids(p.size());
+        for (size_t i = 0; i < p.size(); ++i) {
+            types[i] = p.type_of(i);
+            lammps_ids[i] = p.lammps_id(i);
+        }
+        a(types, "types");
+        a(lammps_ids, "LAMMPS ids");
+    } else {
+        a(p.type, "types");
+        a(p.external_id, "LAMMPS ids");
+        if (p.type.size() != p.size() || p.external_id.size() != p.size())
+            fail(GRAN_ERR_FORMAT, "the checkpoint is corrupt: its types or LAMMPS ids do not match "
+                                  "the number of particles");
+        if (std::all_of(p.type.begin(), p.type.end(), [](int32_t t) { return t == 0; }))
+            std::vector<int32_t>().swap(p.type);
+        if (std::all_of(p.external_id.begin(), p.external_id.end(), [](int64_t id) { return id == -1; }))
+            std::vector<int64_t>().swap(p.external_id);
+    }
     a(p.frozen, "frozen flags");
     a(p.external, "external forces");
     a(p.wall_shear, "wall shear history");
