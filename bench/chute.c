@@ -4,10 +4,12 @@
  * LAMMPS's bench/in.chute.
  *
  * The dense flowing state is built once by letting a lattice collapse and flow, and
- * cached in build/bench/; later runs start from the cache. Prints ns per
- * particle-step over 1000 steps and the peak memory per particle, and the time LAMMPS
- * takes for the same steps of the same state when `lmp` is installed (set
- * GRAN_BENCH_NO_LAMMPS=1 to skip it, e.g. under a profiler). */
+ * cached in build/bench/; later runs start from the cache. Times 1000 steps of it for
+ * gran/hooke/history and gran/hertz/history on 1 and 2 threads, and with contact
+ * tracking, and prints ns per particle-step, the share of neighbor-list builds, the
+ * 1-thread profile and peak memory per particle, and the time LAMMPS takes for the same
+ * steps of the same state when `lmp` is installed (set GRAN_BENCH_NO_LAMMPS=1 to skip
+ * it, e.g. under a profiler). */
 #define _POSIX_C_SOURCE 199309L
 #include <math.h>
 #include <stdint.h>

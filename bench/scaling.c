@@ -8,7 +8,8 @@
  * warms up 100 steps and times 500 steps (200 above 64,000 particles) in blocks of 100.
  * The bed stays at rest, so the neighbor list is built once, in the setup: the timed steps
  * are force evaluation and integration only. Each case runs in a child process of its
- * own, so that its memory figures do not depend on the cases before it.
+ * own, so that its memory figures do not depend on the cases before it; the cases run in
+ * turn twice over, and each keeps its faster round.
  * Targets, printed next to the figures and not enforced: the fastest-block cost varies by
  * at most 1.3x across N, and the peak memory stays at most 300 bytes per particle at 1M.
  *
