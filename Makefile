@@ -221,11 +221,11 @@ examples: build/examples/pour build/examples/hopper build/examples/drum build/ex
 	./build/examples/drum
 	cd build && ./examples/chute
 
-build/bench/chute: bench/chute.c include/gran.h $(STATIC)
+build/bench/chute: bench/chute.c bench/common.h include/gran.h $(STATIC)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) $(ARCH) -std=c99 -Wall -Wextra -Iinclude $< -o $@ $(STATIC) $(LDLIBS_CXX)
 
-build/bench/scaling: bench/scaling.c include/gran.h $(STATIC)
+build/bench/scaling: bench/scaling.c bench/common.h include/gran.h $(STATIC)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) $(ARCH) -std=c99 -Wall -Wextra -DGRAN_HAVE_THREADS -Iinclude $< -o $@ $(STATIC) $(LDLIBS_CXX)
 

@@ -18,7 +18,7 @@
 #include <string.h>
 #include <time.h>
 
-#include "gran.h"
+#include "common.h"
 
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
@@ -33,47 +33,6 @@ typedef struct {
     double *x, *v, *omega;
     unsigned char *frozen;
 } state;
-
-static void check(gran_status st, const gran_system *sys, const char *what) {
-    if (st != GRAN_OK) {
-        fprintf(stderr, "%s failed: %s: %s\n", what, gran_status_string(st), gran_last_error(sys));
-        exit(1);
-    }
-}
-
-static double now(void) {
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return t.tv_sec + 1e-9 * t.tv_nsec;
-}
-
-/* Resident-set figures from /proc, in bytes (0 where unavailable). */
-static double proc_status_bytes(const char *key) {
-    FILE *f = fopen("/proc/self/status", "r");
-    char line[256];
-    double kb = 0;
-    if (!f) return 0;
-    while (fgets(line, sizeof line, f))
-        if (strncmp(line, key, strlen(key)) == 0) kb = atof(line + strlen(key) + 1);
-    fclose(f);
-    return kb * 1024.0;
-}
-
-static void reset_peak_rss(void) {
-    FILE *f = fopen("/proc/self/clear_refs", "w");
-    if (f) {
-        fputs("5", f);
-        fclose(f);
-    }
-}
-
-static uint64_t rng = 2024;
-static double uniform(void) {
-    uint64_t z = (rng += 0x9e3779b97f4a7c15ULL);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-    return (double)((z ^ (z >> 31)) >> 11) * (1.0 / 9007199254740992.0);
-}
 
 /* tilt: gravity angle in degrees; dt and gamma_n differ while the bed settles. */
 static gran_system *make_chute(const state *s, double tilt, double dt, double gamma_n, gran_model model) {
@@ -337,21 +296,6 @@ static timing timed_run(const state *s, gran_model model, int threads, int track
 static void print_run(const char *what, int threads, const timing *t) {
     printf("  %-20s %7d %12.1f %14.1f %13.1f%% %11.3f %12.3f\n", what, threads, t->ns, t->fastest,
            100.0 * t->neighbor_share, t->contacts, t->neighbors);
-}
-
-static void cpu_model(char *out, size_t size) {
-    FILE *f = fopen("/proc/cpuinfo", "r");
-    char line[256];
-    snprintf(out, size, "unknown CPU");
-    if (!f) return;
-    while (fgets(line, sizeof line, f))
-        if (strncmp(line, "model name", 10) == 0) {
-            const char *colon = strchr(line, ':');
-            if (colon) snprintf(out, size, "%s", colon + 2);
-            out[strcspn(out, "\n")] = 0;
-            break;
-        }
-    fclose(f);
 }
 
 int main(void) {

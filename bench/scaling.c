@@ -26,7 +26,7 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "gran.h"
+#include "common.h"
 
 enum {
     TILE_NX = 20, TILE_NY = 20, LAYERS = 19, /* 20 x 20 x (19 + base) = 8000 per tile */
@@ -61,13 +61,6 @@ typedef struct {
     double baseline, peak_timed, peak_setup; /* bytes */
 } result;
 
-static void check(gran_status st, const gran_system *sys, const char *what) {
-    if (st != GRAN_OK) {
-        fprintf(stderr, "%s failed: %s: %s\n", what, gran_status_string(st), gran_last_error(sys));
-        exit(1);
-    }
-}
-
 static void *allocate_or_die(size_t bytes) {
     void *p = malloc(bytes ? bytes : 1);
     if (!p) {
@@ -75,55 +68,6 @@ static void *allocate_or_die(size_t bytes) {
         exit(1);
     }
     return p;
-}
-
-static double now(void) {
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return t.tv_sec + 1e-9 * t.tv_nsec;
-}
-
-/* Resident-set figures from /proc, in bytes (0 where unavailable). */
-static double proc_status_bytes(const char *key) {
-    FILE *f = fopen("/proc/self/status", "r");
-    char line[256];
-    double kb = 0;
-    if (!f) return 0;
-    while (fgets(line, sizeof line, f))
-        if (strncmp(line, key, strlen(key)) == 0) kb = atof(line + strlen(key) + 1);
-    fclose(f);
-    return kb * 1024.0;
-}
-
-static void reset_peak_rss(void) {
-    FILE *f = fopen("/proc/self/clear_refs", "w");
-    if (f) {
-        fputs("5", f);
-        fclose(f);
-    }
-}
-
-static void print_cpu_model(void) {
-    FILE *f = fopen("/proc/cpuinfo", "r");
-    char line[256];
-    const char *key = "model name";
-    while (f && fgets(line, sizeof line, f))
-        if (strncmp(line, key, strlen(key)) == 0) {
-            const char *colon = strchr(line, ':');
-            printf("CPU: %s", colon ? colon + 2 : line);
-            fclose(f);
-            return;
-        }
-    if (f) fclose(f);
-    printf("CPU: unknown\n");
-}
-
-static uint64_t rng = 2024;
-static double uniform(void) {
-    uint64_t z = (rng += 0x9e3779b97f4a7c15ULL);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-    return (double)((z ^ (z >> 31)) >> 11) * (1.0 / 9007199254740992.0);
 }
 
 static void tile_allocate(tile *t, size_t n) {
@@ -394,7 +338,9 @@ static void in_child(void (*work)(const void *, void *), const void *arg, void *
 }
 
 int main(void) {
-    print_cpu_model();
+    char cpu[128];
+    cpu_model(cpu, sizeof cpu);
+    printf("CPU: %s\n", cpu);
     const char *max_env = getenv("GRAN_SCALING_MAX");
     const double max_n = max_env ? atof(max_env) : INFINITY;
 #ifdef GRAN_HAVE_THREADS
