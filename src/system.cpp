@@ -261,7 +261,6 @@ void System::rebuild_neighbors(bool reorder) {
         p_.permute(order);
     }
     neighbors_.build(p_, box_, skin_, law_.has_history(), threads_);
-    drift_bound_ = 0.0;
 }
 
 template <bool Track>
@@ -421,15 +420,18 @@ void System::step(int64_t nsteps) {
     else check_stable();
     progress_clock_ = seconds_now();
     progress_step_ = step_;
+    // A bound on how far any particle has moved since the last build, unknown at the
+    // start of a call, and what the last second kick foresaw of the next step.
+    double drift_bound = HUGE_VAL;
+    VelocityVerlet::Next next = {p_.size(), HUGE_VAL};
     for (int64_t s = 0; s < nsteps; ++s) {
         if (tracking_) ledger_.half_kick(p_, verlet_, tracker_, dt_);
         double started = seconds_now();
-        // Each particle has moved at most drift_bound_ since the last build, and this
-        // step's drift adds at most the farthest the last kick foresaw: while that stays
-        // well under skin/2, the positions need no comparison with the held ones.
-        if (s > 0) drift_bound_ += std::sqrt(next_.drift_sq);
-        else drift_bound_ = HUGE_VAL; // (the first step of a call: not foreseen)
-        const bool check = !(drift_bound_ < 0.45 * skin_);
+        // This step's drift adds at most the farthest the last kick foresaw: while the
+        // bound stays well under skin/2, the positions need no comparison with the held
+        // ones.
+        drift_bound += std::sqrt(next.drift_sq);
+        const bool check = !(drift_bound < 0.45 * skin_);
         const bool moved_far = verlet_.initial(p_, neighbors_.held_positions(p_), check, 0.25 * skin_ * skin_, threads_);
         profile_.integrate_seconds += seconds_now() - started;
         // Reordering on a fixed schedule, not at rebuilds, keeps the order of summation
@@ -439,7 +441,10 @@ void System::step(int64_t nsteps) {
         const bool deferred = fields_in_kick();
         int verdict = 0;
         try {
-            if (reorder || moved_far) rebuild_neighbors(reorder);
+            if (reorder || moved_far) {
+                rebuild_neighbors(reorder);
+                drift_bound = 0.0;
+            }
             verdict = compute_forces(true, nullptr, time_ + dt_, deferred);
         } catch (const std::bad_alloc &) {
             // mid-step: the next call starts again from a setup evaluation
@@ -459,8 +464,8 @@ void System::step(int64_t nsteps) {
         // the second half kick checks the next step's first one as it goes
         const FieldForces fields(p_, gravity_);
         started = seconds_now();
-        next_ = verlet_.final(p_, deferred ? &fields : nullptr, 0.5 * skin_, threads_);
-        const size_t unstable = next_.unstable;
+        next = verlet_.final(p_, deferred ? &fields : nullptr, 0.5 * skin_, threads_);
+        const size_t unstable = next.unstable;
         profile_.integrate_seconds += seconds_now() - started;
         ++profile_.steps;
         ++step_;

@@ -162,10 +162,6 @@ private:
     NeighborList neighbors_;
     VelocityVerlet verlet_;
     size_t threads_ = 1;
-    // Within a gran_step call: a bound on how far any particle has moved since the last
-    // build (see step()), and what the last second kick foresaw of the next step.
-    double drift_bound_ = HUGE_VAL;
-    VelocityVerlet::Next next_ = {0, HUGE_VAL};
     gran_profile profile_ = gran_profile();
     PairScratch pair_scratch_;
     double dt_ = 0.0;
