@@ -59,7 +59,12 @@ all: $(STATIC) $(SHARED)
 
 build/obj/%.o: src/%.cpp $(wildcard src/*.hpp) include/gran.h
 	@mkdir -p $(dir $@)
-	$(CXX) $(CXXFLAGS) $(GRAN_CXXFLAGS) $(OPENMP) -MMD -c $< -o $@
+	$(CXX) $(CXXFLAGS) $(GRAN_CXXFLAGS) $(OPENMP) -MMD -MP -c $< -o $@
+
+# The vector-lane loops (src/lanes.cpp) vectorize only where the compiler may
+# evaluate both sides of a select; their denominators are safe either way, so no
+# floating-point exception is raised that the scalar code would not raise.
+build/obj/lanes.o build/sanitize/obj/lanes.o build/tsan/obj/lanes.o: GRAN_CXXFLAGS += -fno-trapping-math
 
 $(STATIC): $(OBJS)
 	@mkdir -p lib

@@ -44,6 +44,12 @@ struct ContactLaw {
 };
 
 
+// meff of two particles of masses mi and mj, or the free one's mass when the other is
+// frozen.
+inline double effective_mass(double mi, double mj, bool frozen_i, bool frozen_j) {
+    return frozen_j ? mi : frozen_i ? mj : mi * mj / (mi + mj);
+}
+
 // What a contact's second body is: another particle, or a wall (radj = 0, vj the
 // wall's surface velocity, wj = 0).
 enum class Body { particle, wall };
@@ -83,7 +89,10 @@ inline void cross_over_r(double rinv, const double del[3], const double f[3], do
 // pair's history (3 values, ignored for GRAN_HOOKE). On return fij is the force on i
 // (j gets -fij) and tor is the torque term: torque_i -= radi*tor, torque_j -= radj*tor.
 // With parts, the force is also split there (at some extra cost); fij is the same.
-template <gran_model M, Body B = Body::particle, bool Split = false>
+// Update says whether the history is updated: as p.shear_update says, or fixed at
+// compile time (a loop over vector lanes must not branch on it).
+enum class Update { from_params, always, never };
+template <gran_model M, Body B = Body::particle, bool Split = false, Update U = Update::from_params>
 [[gnu::always_inline]] inline void contact_force(const KernelParams &p, const double del[3], double rsq,
                           double radi, double radj, const double *vi, const double *vj,
                           const double *wi, const double *wj, double meff,
@@ -108,7 +117,7 @@ template <gran_model M, Body B = Body::particle, bool Split = false>
     double ccel = p.kn * (radsum - r) * rinv - damp;
     const double poly = hertz_factor<M, B>(radsum - r, radi, radj, radsum);
     if constexpr (M != GRAN_HOOKE && M != GRAN_HOOKE_HISTORY) ccel *= poly;
-    if (p.limit_damping && ccel < 0.0) ccel = 0.0;
+    if (p.limit_damping) ccel = ccel < 0.0 ? 0.0 : ccel;
     if constexpr (Split) {
         // with limit_damping, the damping part cancels what the spring part exceeds
         const double elastic = p.kn * (radsum - r) * rinv * poly;
@@ -140,14 +149,17 @@ template <gran_model M, Body B = Body::particle, bool Split = false>
         for (int k = 0; k < 3; ++k) fs[k] = -ft * vtr[k];
         if constexpr (Split) parts->sliding = fn < fsmag;
     } else {
-        if (p.shear_update)
+        // Selects rather than branches, so that batches of contacts can be evaluated in
+        // vector lanes (see lanes.hpp).
+        const bool update = U == Update::from_params ? p.shear_update : U == Update::always;
+        if (update)
             for (int k = 0; k < 3; ++k) shear[k] += vtr[k] * p.dt;
         // LAMMPS tests sqrt(|s|^2) != 0, which holds exactly when |s|^2 != 0
         const double shrmag_sq = shear[0] * shear[0] + shear[1] * shear[1] + shear[2] * shear[2];
 
         // keep the history in the current tangent plane
         const double rsht = (shear[0] * del[0] + shear[1] * del[1] + shear[2] * del[2]) * rsqinv;
-        if (p.shear_update)
+        if (update)
             for (int k = 0; k < 3; ++k) shear[k] -= rsht * del[k];
 
         // tangential force: spring on the history plus dashpot
@@ -158,22 +170,18 @@ template <gran_model M, Body B = Body::particle, bool Split = false>
         }
 
         // Coulomb: rescale history and force so that |Ft| = xmu |Fn|, where history
-        // exists; with no history to rescale, there is no tangential force.
+        // exists; with no history to rescale, there is no tangential force. The safe
+        // denominators keep trapping floating-point environments quiet.
         const double fsmag = std::sqrt(fs[0] * fs[0] + fs[1] * fs[1] + fs[2] * fs[2]);
-        if (fsmag > fn) {
-            if constexpr (Split) parts->sliding = true;
-            if (shrmag_sq != 0.0) {
-                const double ratio = fn / fsmag;
-                if (p.kt != 0.0) {
-                    for (int k = 0; k < 3; ++k) {
-                        const double viscous = meff * p.gamma_t * vtr[k] / p.kt;
-                        shear[k] = ratio * (shear[k] + viscous) - viscous;
-                    }
-                }
-                for (int k = 0; k < 3; ++k) fs[k] *= ratio;
-            } else {
-                fs[0] = fs[1] = fs[2] = 0.0;
-            }
+        const bool sliding = fsmag > fn, rescaled = sliding && shrmag_sq != 0.0;
+        if constexpr (Split) parts->sliding = sliding;
+        const double ratio = fn / (rescaled ? fsmag : 1.0);
+        const double kt = p.kt != 0.0 ? p.kt : 1.0;
+        for (int k = 0; k < 3; ++k) {
+            const double viscous = meff * p.gamma_t * vtr[k] / kt;
+            const double capped = ratio * (shear[k] + viscous) - viscous;
+            shear[k] = rescaled && p.kt != 0.0 ? capped : shear[k];
+            fs[k] = rescaled ? fs[k] * ratio : sliding ? 0.0 : fs[k];
         }
     }
 

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "field_forces.hpp"
+#include "lanes.hpp"
 #include "parallel.hpp"
 #include "particles.hpp"
 
@@ -25,38 +26,11 @@ public:
         dtfrotate_ = dtf_ / 0.4;
     }
 
-    // The kick factors of particle i, v += dtfm F and omega += dtirotate T: (dt/2)/m and
-    // (dt/2)/(0.4 m r^2), formed each time as nve/sphere forms them (storing them would
-    // cost 16 bytes per particle). Frozen particles get zero: their velocity (zero)
-    // then stays as it is, and the loops need no branch.
-    double dtfm(const Particles &p, size_t i) const { return p.frozen[i] ? 0.0 : dtf_ / p.mass[i]; }
+    // The kick factors of particle i (see kick_factor()).
+    double dtfm(const Particles &p, size_t i) const { return kick_factor(dtf_, p.mass[i], p.frozen[i]); }
     double dtirotate(const Particles &p, size_t i) const {
-        return p.frozen[i] ? 0.0 : dtfrotate_ / (p.radius[i] * p.radius[i] * p.mass[i]);
+        return spin_kick_factor(dtfrotate_, p.radius[i], p.mass[i], p.frozen[i]);
     }
-
-    // The kick factors of consecutive particles, formed again only when the mass, radius
-    // or frozen flag differs from the last particle's: a system of a few kinds of
-    // particles then divides rarely.
-    class Factors {
-    public:
-        explicit Factors(const VelocityVerlet &verlet) : verlet_(verlet) {}
-        void at(const Particles &p, size_t i, double &dtfm, double &dtirotate) {
-            if (p.mass[i] != mass_ || p.radius[i] != radius_ || p.frozen[i] != frozen_) {
-                mass_ = p.mass[i];
-                radius_ = p.radius[i];
-                frozen_ = p.frozen[i];
-                dtfm_ = verlet_.dtfm(p, i);
-                dtirotate_ = verlet_.dtirotate(p, i);
-            }
-            dtfm = dtfm_;
-            dtirotate = dtirotate_;
-        }
-
-    private:
-        const VelocityVerlet &verlet_;
-        double mass_ = -1.0, radius_ = -1.0, dtfm_ = 0.0, dtirotate_ = 0.0; // masses are > 0
-        unsigned char frozen_ = 0;
-    };
 
     // First half kick, then drift, on up to threads threads. In the same pass, compares
     // the new positions with held ones (3 per particle, or null for none), when check.
@@ -64,30 +38,13 @@ public:
     // position (always, without held ones; never, without check).
     bool initial(Particles &p, const double *held, bool check, double trigger, size_t threads) const {
         if (!check) held = nullptr;
-        std::array<unsigned char, kMaxThreads> moved{};
+        std::array<size_t, kMaxThreads> moved{};
+        const VerletArrays arrays = arrays_of(p);
         for_chunks(threads, p.size(), [&, held, trigger](size_t t, size_t begin, size_t end) {
-            double *x = p.x.data(), *v = p.v.data(), *w = p.omega.data();
-            const double *f = p.force.data(), *tq = p.torque.data(), dtv = dtv_;
-            bool far = false;
-            Factors factors(*this);
-            for (size_t i = begin; i < end; ++i) {
-                double dtfm_i, dtirotate_i;
-                factors.at(p, i, dtfm_i, dtirotate_i);
-                double d2 = 0.0;
-                for (int k = 0; k < 3; ++k) {
-                    const size_t ik = 3 * i + k;
-                    v[ik] += dtfm_i * f[ik];
-                    w[ik] += dtirotate_i * tq[ik];
-                    x[ik] += dtv * v[ik];
-                    const double d = held ? x[ik] - held[ik] : 0.0;
-                    d2 += d * d;
-                }
-                far |= d2 > trigger;
-            }
-            moved[t] = far;
+            moved[t] = kick_drift_lanes(arrays, begin, end, held, trigger);
         });
         if (!check) return false;
-        return !held || std::find(moved.begin(), moved.end(), 1) != moved.end();
+        return !held || std::any_of(moved.begin(), moved.end(), [](size_t m) { return m > 0; });
     }
 
     // Second half kick, on up to threads threads, after completing each particle's force
@@ -103,29 +60,12 @@ public:
         std::array<size_t, kMaxThreads> unstable;
         std::array<double, kMaxThreads> farthest{};
         unstable.fill(p.size());
+        const VerletArrays arrays = arrays_of(p);
         for_chunks(threads, p.size(), [&, fields](size_t t, size_t begin, size_t end) {
-            double *v = p.v.data(), *w = p.omega.data();
-            double *f = p.force.data(), *tq = p.torque.data();
-            const double limit = max_drift * max_drift, dtv = dtv_;
-            Factors factors(*this);
-            bool bad = false;
-            double far_sq = 0.0;
-            for (size_t i = begin; i < end; ++i) {
-                if (fields) fields->apply(i, &f[3 * i], &tq[3 * i]);
-                double dtfm_i, dtirotate_i;
-                factors.at(p, i, dtfm_i, dtirotate_i);
-                for (int k = 0; k < 3; ++k) {
-                    v[3 * i + k] += dtfm_i * f[3 * i + k];
-                    w[3 * i + k] += dtirotate_i * tq[3 * i + k];
-                }
-                const double d2 = next_drift_sq(&v[3 * i], &w[3 * i], &f[3 * i], &tq[3 * i], dtfm_i,
-                                                dtirotate_i, dtv);
-                bad |= !(d2 <= limit);
-                far_sq = std::max(far_sq, d2);
-            }
-            farthest[t] = far_sq;
+            size_t over = 0;
+            farthest[t] = kick_lanes(arrays, fields, begin, end, max_drift * max_drift, over);
             // a search only where the pass found something
-            if (bad) unstable[t] = first_unstable(p, max_drift, begin, end);
+            if (over) unstable[t] = first_unstable(p, max_drift, begin, end);
         });
         return {*std::min_element(unstable.begin(), unstable.end()),
                 *std::max_element(farthest.begin(), farthest.end())};
@@ -146,21 +86,9 @@ public:
     }
 
 private:
-    // The square of how far the next half kick and drift of a particle (velocity v, spin
-    // w, force f, torque t, 3 each, and its kick factors) move it, or infinity if they
-    // give a non-finite velocity or spin. (Frozen particles, whose factors are zero, do
-    // not move; first_unstable() does not blame non-finite values on them.)
-    static double next_drift_sq(const double *v, const double *w, const double *f, const double *t,
-                                double dtfm, double dtirotate, double dtv) {
-        double drift = 0.0;
-        bool finite = true;
-        for (int k = 0; k < 3; ++k) {
-            const double vk = v[k] + dtfm * f[k];
-            const double wk = w[k] + dtirotate * t[k];
-            drift += (dtv * vk) * (dtv * vk);
-            finite = finite & std::isfinite(vk) & std::isfinite(wk);
-        }
-        return finite ? drift : HUGE_VAL;
+    VerletArrays arrays_of(Particles &p) const {
+        return {p.x.data(), p.v.data(), p.omega.data(), p.force.data(), p.torque.data(), p.mass.data(),
+                p.radius.data(), p.frozen.data(), dtv_, dtf_, dtfrotate_};
     }
 
     double dtv_ = 0.0, dtf_ = 0.0, dtfrotate_ = 0.0;

@@ -15,6 +15,7 @@
 
 #include "contact.hpp"
 #include "neighbor.hpp"
+#include "lanes.hpp"
 #include "parallel.hpp"
 #include "particles.hpp"
 #include "tracking.hpp"
@@ -59,49 +60,63 @@ struct BlockOutput {
     const LawConstants *constants;
 };
 
-// A touching pair (i, j) of list entry e, del = xi - xj(image), rsq = |del|^2: the contact
-// law, and its force and torque added to i and j (or spilled). Kept out of line, so that
-// the scan over the many open pairs stays a short loop with its values in registers.
-template <gran_model M, bool Track>
-[[gnu::noinline]] void touching_pair(const PairArrays &a, const KernelParams &kp, const BlockOutput &out,
-                                     size_t i, uint32_t j, size_t e, const double del[3], double rsq) {
-    const double radi = a.radius[i], radj = a.radius[j];
-    double *shear = nullptr, fresh[3] = {0.0, 0.0, 0.0};
-    SavedHistory before;
-    if constexpr (M != GRAN_HOOKE) {
-        uint32_t &slot = a.slots[e];
-        // A new contact starts from zero. Without a shear update (the setup evaluation)
-        // its history stays zero: it needs no slot yet, and there is nothing to undo.
-        if (slot == NeighborList::kNoHistory && kp.shear_update) slot = out.pool->take();
-        shear = slot == NeighborList::kNoHistory ? fresh : out.pool->shear(slot);
-        if (out.saved) before = {i, e, {shear[0], shear[1], shear[2]}, 1};
-    }
-    const double *mass = a.mass;
-    double meff = mass[i] * mass[j] / (mass[i] + mass[j]);
-    if (a.frozen[i]) meff = mass[j];
-    if (a.frozen[j]) meff = mass[i];
-
-    double fij[3], tor[3];
-    ContactParts parts;
-    contact_force<M, Body::particle, Track>(kp, del, rsq, radi, radj, &a.v[3 * i], &a.v[3 * j],
-                                            &a.w[3 * i], &a.w[3 * j], meff, shear, fij, tor, &parts);
-    if constexpr (Track)
-        out.tracker->add_pair(*a.particles, i, j, del, std::sqrt(rsq), fij, tor, shear, parts, *out.constants);
-    if constexpr (M != GRAN_HOOKE)
-        if (out.saved && !std::equal(shear, shear + 3, before.shear)) out.saved->push_back(before);
+// Adds a contact's force on i (fij) and the torques i and j lose (ti, tj) to i and
+// j, or spills j's share.
+inline void add_contact(const PairArrays &a, const BlockOutput &out, size_t i, uint32_t j, const double fij[3],
+                        const double ti[3], const double tj[3]) {
     double *f = a.f, *t = a.t;
     for (int k = 0; k < 3; ++k) {
         f[3 * i + k] += fij[k];
-        t[3 * i + k] -= radi * tor[k];
+        t[3 * i + k] -= ti[k];
     }
     if (j < out.direct_end) {
         for (int k = 0; k < 3; ++k) {
             f[3 * j + k] -= fij[k];
-            t[3 * j + k] -= radj * tor[k];
+            t[3 * j + k] -= tj[k];
         }
     } else {
-        out.spill->push_back({j, {fij[0], fij[1], fij[2]}, {radj * tor[0], radj * tor[1], radj * tor[2]}});
+        out.spill->push_back({j, {fij[0], fij[1], fij[2]}, {tj[0], tj[1], tj[2]}});
     }
+}
+
+// The history of entry e for an evaluation: its slot, given one first if it is new
+// and the evaluation updates history (may throw std::bad_alloc). A new contact's
+// history stays zero without an update (the setup evaluation): it needs no slot yet,
+// and there is nothing to undo.
+inline uint32_t history_slot(const PairArrays &a, const KernelParams &kp, const BlockOutput &out, size_t e) {
+    uint32_t &slot = a.slots[e];
+    if (slot == NeighborList::kNoHistory && kp.shear_update) slot = out.pool->take();
+    return slot;
+}
+
+// A touching pair (i, j) of list entry e, evaluated alone and recorded in the tracker
+// with the parts of its force.
+template <gran_model M>
+[[gnu::noinline]] void tracked_pair(const PairArrays &a, const KernelParams &kp, const BlockOutput &out,
+                                    size_t i, size_t e) {
+    const uint32_t j = NeighborList::partner(a.entries[e]);
+    double del[3];
+    const double rsq = pair_separation(a.x, &a.shift[0][0], i, a.entries[e], del);
+    const double radi = a.radius[i], radj = a.radius[j];
+    double *shear = nullptr, fresh[3] = {0.0, 0.0, 0.0};
+    SavedHistory before;
+    if constexpr (M != GRAN_HOOKE) {
+        const uint32_t slot = history_slot(a, kp, out, e);
+        shear = slot == NeighborList::kNoHistory ? fresh : out.pool->shear(slot);
+        if (out.saved) before = {i, e, {shear[0], shear[1], shear[2]}, 1};
+    }
+    const double meff = effective_mass(a.mass[i], a.mass[j], a.frozen[i], a.frozen[j]);
+
+    double fij[3], tor[3];
+    ContactParts parts;
+    contact_force<M, Body::particle, true>(kp, del, rsq, radi, radj, &a.v[3 * i], &a.v[3 * j], &a.w[3 * i],
+                                           &a.w[3 * j], meff, shear, fij, tor, &parts);
+    out.tracker->add_pair(*a.particles, i, j, del, std::sqrt(rsq), fij, tor, shear, parts, *out.constants);
+    if constexpr (M != GRAN_HOOKE)
+        if (out.saved && !std::equal(shear, shear + 3, before.shear)) out.saved->push_back(before);
+    const double ti[3] = {radi * tor[0], radi * tor[1], radi * tor[2]};
+    const double tj[3] = {radj * tor[0], radj * tor[1], radj * tor[2]};
+    add_contact(a, out, i, j, fij, ti, tj);
 }
 
 // A listed pair that does not touch but still has history: its contact has opened,
@@ -116,81 +131,119 @@ template <bool Track>
     slot = NeighborList::kNoHistory;
 }
 
+// Touching pairs gathered into vector lanes, evaluated together by contact_lanes()
+// when the batch is full, and then added to the particles in the order they came.
+template <gran_model M>
+class LaneBatch {
+public:
+    LaneBatch(const PairArrays &a, const KernelParams &kp, const BlockOutput &out) : a_(a), kp_(kp), out_(out) {}
+
+    // The touching pair (i, entry e), del = xi - xj(image), rsq = |del|^2.
+    void add(size_t i, size_t e, const double del[3], double rsq) {
+        const size_t l = n_++;
+        const uint32_t j = NeighborList::partner(a_.entries[e]);
+        row_[l] = uint32_t(i);
+        partner_[l] = j;
+        ContactLanes &b = lanes_;
+        b.rsq[l] = rsq;
+        for (int k = 0; k < 3; ++k) {
+            b.del[k][l] = del[k];
+            b.vi[k][l] = a_.v[3 * i + k];
+            b.vj[k][l] = a_.v[3 * j + k];
+            b.wi[k][l] = a_.w[3 * i + k];
+            b.wj[k][l] = a_.w[3 * j + k];
+        }
+        b.radi[l] = a_.radius[i];
+        b.radj[l] = a_.radius[j];
+        b.mass_i[l] = a_.mass[i];
+        b.mass_j[l] = a_.mass[j];
+        b.frozen_i[l] = a_.frozen[i];
+        b.frozen_j[l] = a_.frozen[j];
+        if constexpr (M != GRAN_HOOKE) {
+            entry_[l] = e;
+            slot_[l] = history_slot(a_, kp_, out_, e);
+            const double *shear = slot_[l] == NeighborList::kNoHistory ? kZero : out_.pool->shear(slot_[l]);
+            for (int k = 0; k < 3; ++k) b.shear[k][l] = shear[k];
+        }
+        if (n_ == ContactLanes::kLanes) flush();
+    }
+
+    // Evaluates the pending pairs; returns how many pairs the batch has evaluated.
+    size_t finish() {
+        flush();
+        return evaluated_;
+    }
+
+private:
+    void flush() {
+        const size_t n = n_;
+        evaluated_ += n;
+        contact_lanes(M, kp_, lanes_, n);
+        const ContactLanes &b = lanes_;
+        for (size_t l = 0; l < n; ++l) {
+            if constexpr (M != GRAN_HOOKE) store_history(l);
+            const double fij[3] = {b.force[0][l], b.force[1][l], b.force[2][l]};
+            const double ti[3] = {b.torque_i[0][l], b.torque_i[1][l], b.torque_i[2][l]};
+            const double tj[3] = {b.torque_j[0][l], b.torque_j[1][l], b.torque_j[2][l]};
+            add_contact(a_, out_, row_[l], partner_[l], fij, ti, tj);
+        }
+        n_ = 0;
+    }
+
+    // Lane l's updated history into its slot, saved first when it changed.
+    void store_history(size_t l) {
+        if (slot_[l] == NeighborList::kNoHistory) return; // stays zero (see history_slot)
+        double *shear = out_.pool->shear(slot_[l]);
+        const double updated[3] = {lanes_.shear[0][l], lanes_.shear[1][l], lanes_.shear[2][l]};
+        if (out_.saved && !std::equal(shear, shear + 3, updated))
+            out_.saved->push_back({row_[l], entry_[l], {shear[0], shear[1], shear[2]}, 1});
+        std::copy(updated, updated + 3, shear);
+    }
+
+    static constexpr double kZero[3] = {0.0, 0.0, 0.0};
+    const PairArrays &a_;
+    const KernelParams &kp_;
+    const BlockOutput &out_;
+    ContactLanes lanes_;
+    uint32_t row_[ContactLanes::kLanes], partner_[ContactLanes::kLanes], slot_[ContactLanes::kLanes];
+    size_t entry_[ContactLanes::kLanes];
+    size_t n_ = 0, evaluated_ = 0;
+};
+
 // The rows [begin, end): sums forces and torques of touching pairs into f and t (see
 // BlockOutput), and erases the history of pairs that have come apart; returns the
 // number of contacts. With saved, the history of every pair the evaluation changes is
 // recorded there first, so that the change can be undone. With Track, every contact
-// is recorded in the tracker as well. The kernel is a template so that each model's
-// loop is compiled without per-pair branching on the model. (A branch-free pass that
-// first marks touching pairs was measured slower: the touching test predicts well.)
+// is evaluated alone and recorded in the tracker as well. The list is read in runs of
+// entries: scan_pairs() flags the runs' touching and opened pairs in vector lanes,
+// and the touching ones go on to the contact law in batches, in list order.
 template <gran_model M, bool Track>
 inline size_t block_pairs(const PairArrays &a, const KernelParams kp, size_t begin, size_t end,
                           const BlockOutput &out) {
-    const double *x = a.x, *radius = a.radius;
+    const double *x = a.x, *radius = a.radius, *shift = &a.shift[0][0];
     const uint32_t *entries = a.entries, *row_start = a.row_start, *slots = a.slots;
+    LaneBatch<M> batch(a, kp, out);
     size_t contacts = 0;
-
-    // Touching pairs are gathered in batches and then handed to the contact law in the
-    // same order, fetching ahead what the next ones will need: a contact's cost is
-    // mostly waiting for its partner's velocity, spin, force and torque.
-    struct Touching {
-        size_t i, e;
-        uint32_t j;
-        double del[3], rsq;
-    };
-    constexpr size_t kBatch = 128, kAhead = 6;
-    Touching batch[kBatch];
-    size_t batched = 0;
-    const auto fetch = [&](const Touching &t) {
-        const size_t j3 = 3 * size_t(t.j);
-        __builtin_prefetch(&a.v[j3]);
-        __builtin_prefetch(&a.v[j3 + 2]);
-        __builtin_prefetch(&a.w[j3]);
-        __builtin_prefetch(&a.w[j3 + 2]);
-        __builtin_prefetch(&a.f[j3], 1);
-        __builtin_prefetch(&a.f[j3 + 2], 1);
-        __builtin_prefetch(&a.t[j3], 1);
-        __builtin_prefetch(&a.t[j3 + 2], 1);
-        __builtin_prefetch(&a.mass[t.j]);
-    };
-    const auto flush = [&] {
-        for (size_t k = 0; k < batched && k < kAhead; ++k) fetch(batch[k]);
-        for (size_t k = 0; k < batched; ++k) {
-            if (k + kAhead < batched) fetch(batch[k + kAhead]);
-            const Touching &t = batch[k];
-            touching_pair<M, Track>(a, kp, out, t.i, t.j, t.e, t.del, t.rsq);
-        }
-        contacts += batched;
-        batched = 0;
-    };
-
     for (size_t i = begin; i < end; ++i) {
-        const double xi[3] = {x[3 * i], x[3 * i + 1], x[3 * i + 2]};
         const double radi = radius[i];
         const size_t row_end = row_start[i + 1];
         for (size_t e = row_start[i]; e < row_end; ++e) {
-            const uint32_t j = NeighborList::partner(entries[e]);
-            const uint32_t code = NeighborList::shift_code(entries[e]);
             double del[3];
-            if (code == NeighborList::kNoShift) {
-                for (int k = 0; k < 3; ++k) del[k] = xi[k] - x[3 * j + k];
-            } else {
-                // j's periodic image, formed as LAMMPS forms a ghost's coordinates
-                const double *sh = a.shift[code];
-                for (int k = 0; k < 3; ++k) del[k] = xi[k] - (x[3 * j + k] + sh[k]);
-            }
-            const double rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
-            const double radsum = radi + radius[j];
+            const double rsq = pair_separation(x, shift, i, entries[e], del);
+            const double radsum = radi + radius[NeighborList::partner(entries[e])];
             if (rsq < radsum * radsum) {
-                batch[batched++] = {i, e, j, {del[0], del[1], del[2]}, rsq};
-                if (batched == kBatch) flush();
+                if constexpr (Track) {
+                    tracked_pair<M>(a, kp, out, i, e);
+                    ++contacts;
+                } else {
+                    batch.add(i, e, del, rsq);
+                }
             } else if (M != GRAN_HOOKE && slots[e] != NeighborList::kNoHistory) {
                 opened_pair<Track>(a, out, i, e);
             }
         }
     }
-    flush();
-    return contacts;
+    return contacts + batch.finish();
 }
 
 // Scratch kept between evaluations, so that stepping does not allocate.

@@ -1,0 +1,169 @@
+// The vector-lane loops of lanes.hpp. Each is compiled once per instruction set
+// (target_clones); the dynamic loader picks the best one the CPU has.
+#include "lanes.hpp"
+
+namespace gran {
+
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
+#define GRAN_CLONES [[gnu::target_clones("avx512f", "avx2", "default")]]
+#else
+#define GRAN_CLONES
+#endif
+
+// The iterations of the loop that follows touch distinct particles' values.
+#if defined(__clang__)
+#define GRAN_INDEPENDENT _Pragma("clang loop vectorize(assume_safety)")
+#elif defined(__GNUC__)
+#define GRAN_INDEPENDENT _Pragma("GCC ivdep")
+#else
+#define GRAN_INDEPENDENT
+#endif
+
+namespace {
+
+template <gran_model M, Update U>
+[[gnu::always_inline]] inline void lanes_loop(const KernelParams &kp, ContactLanes &b, size_t n) {
+    for (size_t l = 0; l < n; ++l) {
+        const double del[3] = {b.del[0][l], b.del[1][l], b.del[2][l]};
+        const double vi[3] = {b.vi[0][l], b.vi[1][l], b.vi[2][l]};
+        const double vj[3] = {b.vj[0][l], b.vj[1][l], b.vj[2][l]};
+        const double wi[3] = {b.wi[0][l], b.wi[1][l], b.wi[2][l]};
+        const double wj[3] = {b.wj[0][l], b.wj[1][l], b.wj[2][l]};
+        double shear[3] = {b.shear[0][l], b.shear[1][l], b.shear[2][l]};
+        const double meff = effective_mass(b.mass_i[l], b.mass_j[l], b.frozen_i[l] != 0.0, b.frozen_j[l] != 0.0);
+        double fij[3], tor[3];
+        contact_force<M, Body::particle, false, U>(kp, del, b.rsq[l], b.radi[l], b.radj[l], vi, vj, wi, wj, meff, shear, fij, tor);
+        for (int k = 0; k < 3; ++k) {
+            b.force[k][l] = fij[k];
+            b.torque_i[k][l] = b.radi[l] * tor[k];
+            b.torque_j[k][l] = b.radj[l] * tor[k];
+            if constexpr (M != GRAN_HOOKE) b.shear[k][l] = shear[k];
+        }
+    }
+}
+
+template <gran_model M>
+[[gnu::always_inline]] inline void lanes_of(const KernelParams &kp, ContactLanes &b, size_t n) {
+    if (kp.shear_update) lanes_loop<M, Update::always>(kp, b, n);
+    else lanes_loop<M, Update::never>(kp, b, n);
+}
+
+} // namespace
+
+GRAN_CLONES void contact_lanes(gran_model m, const KernelParams &kp, ContactLanes &lanes, size_t n) {
+    switch (m) {
+    case GRAN_HOOKE: lanes_of<GRAN_HOOKE>(kp, lanes, n); break;
+    case GRAN_HOOKE_HISTORY: lanes_of<GRAN_HOOKE_HISTORY>(kp, lanes, n); break;
+    case GRAN_HERTZ_HISTORY: lanes_of<GRAN_HERTZ_HISTORY>(kp, lanes, n); break;
+    case GRAN_HERTZIAN: lanes_of<GRAN_HERTZIAN>(kp, lanes, n); break;
+    }
+}
+
+namespace {
+
+constexpr size_t kRun = 64;
+
+// f(0), f(1), f(2): a loop over components written out, so that the loop over
+// particles around it is the one the compiler vectorizes.
+template <class F> [[gnu::always_inline]] inline void each_axis(F &&f) {
+    f(0);
+    f(1);
+    f(2);
+}
+
+// The kick factors of the particles of a run.
+[[gnu::always_inline]] inline void kick_factors(const VerletArrays &a, size_t first, size_t n,
+                                                double *__restrict dtfm, double *__restrict dtirotate) {
+    const double *__restrict mass = a.mass + first, *__restrict radius = a.radius + first;
+    const unsigned char *__restrict frozen = a.frozen + first;
+    const double dtf = a.dtf, dtfrotate = a.dtfrotate;
+    for (size_t l = 0; l < n; ++l) {
+        dtfm[l] = kick_factor(dtf, mass[l], frozen[l]);
+        dtirotate[l] = spin_kick_factor(dtfrotate, radius[l], mass[l], frozen[l]);
+    }
+}
+
+template <bool Held>
+[[gnu::always_inline]] inline size_t kick_drift_runs(const VerletArrays &a, size_t begin, size_t end,
+                                                     const double *held, double trigger) {
+    double *__restrict x = a.x, *__restrict v = a.v, *__restrict w = a.w;
+    const double *__restrict f = a.f, *__restrict t = a.t;
+    const double dtv = a.dtv;
+    size_t far = 0;
+    for (size_t first = begin; first < end; first += kRun) {
+        const size_t n = end - first < kRun ? end - first : kRun;
+        double dtfm[kRun], dtirotate[kRun];
+        kick_factors(a, first, n, dtfm, dtirotate);
+        for (size_t l = 0; l < n; ++l) {
+            const size_t i = first + l;
+            // each value read once and written once, which the vectorizer needs
+            double d2 = 0.0;
+            each_axis([&](int k) {
+                const double vk = v[3 * i + k] + dtfm[l] * f[3 * i + k];
+                const double xk = x[3 * i + k] + dtv * vk;
+                v[3 * i + k] = vk;
+                w[3 * i + k] += dtirotate[l] * t[3 * i + k];
+                x[3 * i + k] = xk;
+                if constexpr (Held) {
+                    const double d = xk - held[3 * i + k];
+                    d2 += d * d;
+                }
+            });
+            far += d2 > trigger;
+        }
+    }
+    return Held ? far : 0;
+}
+
+// Fields: 0 none, 1 gravity, 2 gravity and external forces.
+template <int Fields>
+[[gnu::always_inline]] inline double kick_runs(const VerletArrays &a, const FieldForces *fields, size_t begin,
+                                               size_t end, double limit, size_t &over) {
+    double *__restrict v = a.v, *__restrict w = a.w, *__restrict f = a.f, *__restrict t = a.t;
+    const double dtv = a.dtv;
+    double farthest = 0.0;
+    size_t count = 0;
+    for (size_t first = begin; first < end; first += kRun) {
+        const size_t n = end - first < kRun ? end - first : kRun;
+        double dtfm[kRun], dtirotate[kRun], drift[kRun];
+        kick_factors(a, first, n, dtfm, dtirotate);
+        GRAN_INDEPENDENT
+        for (size_t l = 0; l < n; ++l) {
+            const size_t i = first + l;
+            // each value read once and written once, which the vectorizer needs
+            double fi[3] = {f[3 * i], f[3 * i + 1], f[3 * i + 2]}, ti[3] = {t[3 * i], t[3 * i + 1], t[3 * i + 2]};
+            if constexpr (Fields != 0) fields->apply<Fields == 2>(i, fi, ti);
+            double vi[3], wi[3];
+            each_axis([&](int k) {
+                vi[k] = v[3 * i + k] + dtfm[l] * fi[k];
+                wi[k] = w[3 * i + k] + dtirotate[l] * ti[k];
+                f[3 * i + k] = fi[k];
+                t[3 * i + k] = ti[k];
+                v[3 * i + k] = vi[k];
+                w[3 * i + k] = wi[k];
+            });
+            drift[l] = next_drift_sq(vi, wi, fi, ti, dtfm[l], dtirotate[l], dtv);
+            count += !(drift[l] <= limit);
+        }
+        for (size_t l = 0; l < n; ++l) farthest = farthest < drift[l] ? drift[l] : farthest;
+    }
+    over = count;
+    return farthest;
+}
+
+} // namespace
+
+GRAN_CLONES size_t kick_drift_lanes(const VerletArrays &a, size_t begin, size_t end, const double *held,
+                                    double trigger) {
+    return held ? kick_drift_runs<true>(a, begin, end, held, trigger)
+                : kick_drift_runs<false>(a, begin, end, held, trigger);
+}
+
+GRAN_CLONES double kick_lanes(const VerletArrays &a, const FieldForces *fields, size_t begin, size_t end,
+                              double limit, size_t &over) {
+    if (!fields) return kick_runs<0>(a, fields, begin, end, limit, over);
+    if (!fields->external) return kick_runs<1>(a, fields, begin, end, limit, over);
+    return kick_runs<2>(a, fields, begin, end, limit, over);
+}
+
+} // namespace gran

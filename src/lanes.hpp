@@ -1,0 +1,99 @@
+// The hot loops that evaluate many particles or pairs at once in vector lanes. Each is
+// compiled for AVX-512, AVX2 and the baseline CPU, and the best the CPU has is chosen
+// when the library loads (lanes.cpp):
+//
+// - contact_lanes() applies the contact law to a batch of touching pairs;
+// - kick_drift_lanes() and kick_lanes() are the two passes of velocity Verlet.
+//
+// Each lane does exactly the scalar operations, in IEEE double precision without fused
+// multiply-adds, so that results do not depend on the CPU the library runs on, and
+// agree with the scalar code (and LAMMPS) to the bit.
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+
+#include "contact.hpp"
+#include "field_forces.hpp"
+#include "gran.h"
+#include "neighbor.hpp"
+
+namespace gran {
+
+// The separation del = xi - xj of the pair (i, entry) (j's periodic image formed as
+// LAMMPS forms a ghost's coordinates; shift holds 3 values per shift code) and its
+// square.
+inline double pair_separation(const double *x, const double *shift, size_t i, uint32_t entry, double del[3]) {
+    const size_t j = NeighborList::partner(entry);
+    const uint32_t code = NeighborList::shift_code(entry);
+    for (int k = 0; k < 3; ++k) {
+        const double xj = x[3 * j + k];
+        del[k] = x[3 * i + k] - (code == NeighborList::kNoShift ? xj : xj + shift[3 * code + k]);
+    }
+    return del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
+}
+
+// A batch of touching pairs, one per lane, structure of arrays: what the contact law
+// reads (filled by the caller) and writes.
+struct ContactLanes {
+    static constexpr size_t kLanes = 64;
+    // in
+    double del[3][kLanes], rsq[kLanes], radi[kLanes], radj[kLanes];
+    double vi[3][kLanes], vj[3][kLanes], wi[3][kLanes], wj[3][kLanes];
+    double mass_i[kLanes], mass_j[kLanes];
+    double frozen_i[kLanes], frozen_j[kLanes]; // 1 or 0
+    // in and out: the history (ignored for GRAN_HOOKE)
+    double shear[3][kLanes];
+    // out: the force on i (j gets minus it), and the torques radi tor and radj tor
+    // that i and j lose (see contact_force)
+    double force[3][kLanes], torque_i[3][kLanes], torque_j[3][kLanes];
+};
+
+// The contact law of model m for lanes 0 .. n - 1 of a batch.
+void contact_lanes(gran_model m, const KernelParams &kp, ContactLanes &lanes, size_t n);
+
+// The kick factors of a particle, v += dtfm F and omega += dtirotate T, formed as
+// nve/sphere forms them from dtf = dt/2 and dtfrotate = dtf / 0.4. Frozen particles get
+// zero: their velocity (zero) then stays as it is, and the loops need no branch.
+inline double kick_factor(double dtf, double mass, unsigned char frozen) { return frozen ? 0.0 : dtf / mass; }
+inline double spin_kick_factor(double dtfrotate, double radius, double mass, unsigned char frozen) {
+    return frozen ? 0.0 : dtfrotate / (radius * radius * mass);
+}
+
+// The square of how far the next half kick and drift of a particle (velocity v, spin
+// w, force f, torque t, 3 each, and its kick factors) move it, or infinity if they
+// give a non-finite velocity or spin.
+inline double next_drift_sq(const double *v, const double *w, const double *f, const double *t, double dtfm,
+                            double dtirotate, double dtv) {
+    double drift = 0.0;
+    bool finite = true;
+    for (int k = 0; k < 3; ++k) {
+        const double vk = v[k] + dtfm * f[k];
+        const double wk = w[k] + dtirotate * t[k];
+        drift += (dtv * vk) * (dtv * vk);
+        finite = finite & std::isfinite(vk) & std::isfinite(wk);
+    }
+    return finite ? drift : HUGE_VAL;
+}
+
+// What the integration passes read and write, and the step's constants.
+struct VerletArrays {
+    double *x, *v, *w, *f, *t; // 3 per particle
+    const double *mass, *radius;
+    const unsigned char *frozen;
+    double dtv, dtf, dtfrotate;
+};
+
+// The first half kick and the drift of particles [begin, end). Returns how many of
+// them end farther than sqrt(trigger) from their held positions (3 per particle), or
+// 0 without held ones.
+size_t kick_drift_lanes(const VerletArrays &a, size_t begin, size_t end, const double *held, double trigger);
+
+// The second half kick of particles [begin, end), after completing each one's force
+// with fields, when given. Returns the largest next_drift_sq() of them, and counts
+// those over limit in over.
+double kick_lanes(const VerletArrays &a, const FieldForces *fields, size_t begin, size_t end, double limit,
+                  size_t &over);
+
+} // namespace gran
