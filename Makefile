@@ -53,7 +53,7 @@ TESTS := $(patsubst tests/%.c,build/tests/%,$(wildcard tests/test_*.c))
 TEST_SUPPORT := tests/support.h
 
 .PHONY: all check memcheck sanitize tsan fuzz deps-fuzz soak results demo examples bench docs install clean deps-test deps-docs header-check symbols-check \
-    python-check fortran-check cross-check install-python
+    python-check fortran-check cross-check isa-check install-python
 
 all: $(STATIC) $(SHARED)
 
@@ -106,8 +106,40 @@ symbols-check: $(SHARED)
 	if [ -n "$$bad" ]; then echo "non-gran symbols exported:"; echo "$$bad"; exit 1; fi; \
 	echo "exported symbols: only gran_*"
 
-check: all header-check symbols-check $(TESTS) python-check fortran-check cross-check examples
+check: all header-check symbols-check $(TESTS) python-check fortran-check cross-check isa-check examples
 	@status=0; for t in $(TESTS); do echo "== $$t"; (cd build/tests && ./$$(basename $$t)) || status=1; done; exit $$status
+
+# ---- the vector lanes on each instruction set -------------------------------------
+# The library chooses its vector-lane loops (src/lanes.cpp) by the CPU it runs on. This
+# builds them for one instruction set at a time, steps the same scenes with each, and
+# requires the same checkpoint bytes from all, and from the library as it is built.
+ISA_OBJS := $(filter-out build/obj/lanes.o,$(OBJS))
+ISAS := baseline avx2 avx512f
+ISA_FLAG = $(if $(filter baseline,$*),-DGRAN_LANES_BASELINE,-DGRAN_LANES_ISA='"$*"')
+
+build/isa/lanes-%.o: src/lanes.cpp $(wildcard src/*.hpp) include/gran.h
+	@mkdir -p $(dir $@)
+	$(CXX) $(CXXFLAGS) $(GRAN_CXXFLAGS) -fno-trapping-math $(OPENMP) $(ISA_FLAG) -c $< -o $@
+
+build/isa/state-%: tests/isa/state.c build/isa/lanes-%.o $(ISA_OBJS)
+	$(CC) $(CFLAGS) -std=c99 -Wall -Wextra -Werror -Iinclude $(if $(filter baseline,$*),,-DGRAN_LANES_ISA='"$*"') \
+	    $< build/isa/lanes-$*.o $(ISA_OBJS) -o $@ $(LDLIBS_CXX)
+
+build/isa/state: tests/isa/state.c $(STATIC)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -std=c99 -Wall -Wextra -Werror -Iinclude $< -o $@ $(STATIC) $(LDLIBS_CXX)
+
+ifeq ($(shell uname -m),x86_64)
+isa-check: build/isa/state $(ISAS:%=build/isa/lanes-%.o) $(ISAS:%=build/isa/state-%)
+	@echo "== vector lanes on each instruction set"
+	@./build/isa/state > build/isa/library.out
+	@for isa in $(ISAS); do ./build/isa/state-$$isa > build/isa/$$isa.out || exit 1; \
+	  if [ ! -s build/isa/$$isa.out ]; then echo "$$isa: not on this CPU, skipped"; \
+	  else cmp build/isa/library.out build/isa/$$isa.out && echo "$$isa: the library's bytes" || exit 1; fi; done
+else
+isa-check: build/isa/state
+	@echo "== vector lanes: one instruction set on this CPU, nothing to compare"
+endif
 
 # ---- bindings ---------------------------------------------------------------------
 # Python: the machine's python3 (NumPy or not) and Debian's, which has python3-numpy.

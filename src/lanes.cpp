@@ -2,9 +2,16 @@
 // (target_clones); the dynamic loader picks the best one the CPU has.
 #include "lanes.hpp"
 
+#include <algorithm>
+
 namespace gran {
 
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
+// make isa-check builds one instruction set at a time: GRAN_LANES_ISA names it, and
+// GRAN_LANES_BASELINE asks for the baseline alone.
+#if defined(GRAN_LANES_ISA)
+#define GRAN_CLONES [[gnu::target(GRAN_LANES_ISA)]]
+#elif defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__) && \
+    !defined(GRAN_LANES_BASELINE)
 #define GRAN_CLONES [[gnu::target_clones("avx512f", "avx2", "default")]]
 #else
 #define GRAN_CLONES
@@ -121,7 +128,7 @@ template <int Fields>
                                                size_t end, double limit, size_t &over) {
     double *__restrict v = a.v, *__restrict w = a.w, *__restrict f = a.f, *__restrict t = a.t;
     const double dtv = a.dtv;
-    double farthest = 0.0;
+    double most[4] = {0.0, 0.0, 0.0, 0.0};
     size_t count = 0;
     for (size_t first = begin; first < end; first += kRun) {
         const size_t n = end - first < kRun ? end - first : kRun;
@@ -145,10 +152,12 @@ template <int Fields>
             drift[l] = next_drift_sq(vi, wi, fi, ti, dtfm[l], dtirotate[l], dtv);
             count += !(drift[l] <= limit);
         }
-        for (size_t l = 0; l < n; ++l) farthest = farthest < drift[l] ? drift[l] : farthest;
+        // four running maxima, so that each waits for the one four particles back (drift
+        // is never NaN, and the largest is the same whichever way it is found)
+        for (size_t l = 0; l < n; ++l) most[l % 4] = most[l % 4] < drift[l] ? drift[l] : most[l % 4];
     }
     over = count;
-    return farthest;
+    return std::max(std::max(most[0], most[1]), std::max(most[2], most[3]));
 }
 
 } // namespace

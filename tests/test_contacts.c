@@ -264,6 +264,41 @@ static void count_touching(const double *x, const double *r, size_t *pairs, size
     }
 }
 
+/* Tracking evaluates each contact alone (the scalar contact law, with its parts), the
+ * untracked pair loop in batches of vector lanes. Both must do the same arithmetic: the
+ * state after a dense run, with sliding contacts, a frozen particle, walls, external
+ * forces, limit_damping and a tangential law of its own, must be bitwise the same. */
+static void test_tracking_changes_nothing(void **state) {
+    (void)state;
+    for (int m = 0; m < 4; ++m)
+        for (int variant = 0; variant < 2; ++variant) {
+            double x[2][3 * NDENSE], v[2][3 * NDENSE], w[2][3 * NDENSE], f[2][3 * NDENSE], t[2][3 * NDENSE];
+            for (int tracked = 0; tracked < 2; ++tracked) {
+                double fext[3 * NDENSE], text[3 * NDENSE];
+                gran_system *sys = make_dense(MODELS[m], fext, text);
+                assert_ok(gran_set_frozen(sys, 7, 1), sys);
+                if (variant) {
+                    assert_ok(gran_set_limit_damping(sys, 1), sys);
+                    assert_ok(gran_set_tangential(sys, 0.4 * DENSE_KN, 0.3 * DENSE_GAMMA), sys);
+                }
+                assert_ok(gran_track_contacts(sys, tracked), sys);
+                assert_ok(gran_step(sys, dense_steps()), sys);
+                assert_ok(gran_get_positions(sys, x[tracked], NDENSE), sys);
+                assert_ok(gran_get_velocities(sys, v[tracked], NDENSE), sys);
+                assert_ok(gran_get_omegas(sys, w[tracked], NDENSE), sys);
+                assert_ok(gran_get_forces(sys, f[tracked], NDENSE), sys);
+                assert_ok(gran_get_torques(sys, t[tracked], NDENSE), sys);
+                assert_true(gran_contact_count(sys) > NDENSE);
+                gran_destroy(sys);
+            }
+            assert_memory_equal(x[0], x[1], sizeof x[0]);
+            assert_memory_equal(v[0], v[1], sizeof v[0]);
+            assert_memory_equal(w[0], w[1], sizeof w[0]);
+            assert_memory_equal(f[0], f[1], sizeof f[0]);
+            assert_memory_equal(t[0], t[1], sizeof t[0]);
+        }
+}
+
 /* Forces and torques rebuilt from the records plus gravity m g and the external force
  * must be those gran_get_forces() and gran_get_torques() report. Each particle sums about
  * ten contacts, so the order of summation changes the result by ~10 ulps of the largest
@@ -1315,6 +1350,7 @@ int main(void) {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_contact_layout),
         cmocka_unit_test(test_records_add_up_to_forces),
+        cmocka_unit_test(test_tracking_changes_nothing),
         cmocka_unit_test(test_records_damping_in_callback),
         cmocka_unit_test(test_contacts_capacity_and_state),
         cmocka_unit_test(test_history_matches_records),
