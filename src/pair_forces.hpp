@@ -138,33 +138,25 @@ class LaneBatch {
 public:
     LaneBatch(const PairArrays &a, const KernelParams &kp, const BlockOutput &out) : a_(a), kp_(kp), out_(out) {}
 
-    // The touching pair (i, entry e), del = xi - xj(image), rsq = |del|^2.
+    // The touching pair (i, entry e), del = xi - xj(image), rsq = |del|^2. Its
+    // particles' values are read when the batch is evaluated, all in one loop, so
+    // that the reads wait for memory together.
     void add(size_t i, size_t e, const double del[3], double rsq) {
         const size_t l = n_++;
-        const uint32_t j = NeighborList::partner(a_.entries[e]);
         row_[l] = uint32_t(i);
-        partner_[l] = j;
-        ContactLanes &b = lanes_;
-        b.rsq[l] = rsq;
-        for (int k = 0; k < 3; ++k) {
-            b.del[k][l] = del[k];
-            b.vi[k][l] = a_.v[3 * i + k];
-            b.vj[k][l] = a_.v[3 * j + k];
-            b.wi[k][l] = a_.w[3 * i + k];
-            b.wj[k][l] = a_.w[3 * j + k];
-        }
-        b.radi[l] = a_.radius[i];
-        b.radj[l] = a_.radius[j];
-        b.mass_i[l] = a_.mass[i];
-        b.mass_j[l] = a_.mass[j];
-        b.frozen_i[l] = a_.frozen[i];
-        b.frozen_j[l] = a_.frozen[j];
+        partner_[l] = NeighborList::partner(a_.entries[e]);
+        lanes_.rsq[l] = rsq;
+        for (int k = 0; k < 3; ++k) lanes_.del[k][l] = del[k];
         if constexpr (M != GRAN_HOOKE) {
             entry_[l] = e;
             slot_[l] = history_slot(a_, kp_, out_, e);
-            const double *shear = slot_[l] == NeighborList::kNoHistory ? kZero : out_.pool->shear(slot_[l]);
-            for (int k = 0; k < 3; ++k) b.shear[k][l] = shear[k];
+            if (slot_[l] != NeighborList::kNoHistory) __builtin_prefetch(out_.pool->shear(slot_[l]));
         }
+        const size_t j3 = 3 * size_t(partner_[l]);
+        __builtin_prefetch(&a_.v[j3]);
+        __builtin_prefetch(&a_.w[j3]);
+        __builtin_prefetch(&a_.f[j3], 1);
+        __builtin_prefetch(&a_.t[j3], 1);
         if (n_ == ContactLanes::kLanes) flush();
     }
 
@@ -178,6 +170,7 @@ private:
     void flush() {
         const size_t n = n_;
         evaluated_ += n;
+        for (size_t l = 0; l < n; ++l) gather(l);
         contact_lanes(M, kp_, lanes_, n);
         const ContactLanes &b = lanes_;
         for (size_t l = 0; l < n; ++l) {
@@ -188,6 +181,28 @@ private:
             add_contact(a_, out_, row_[l], partner_[l], fij, ti, tj);
         }
         n_ = 0;
+    }
+
+    // Lane l's particle values and history.
+    void gather(size_t l) {
+        const size_t i = row_[l], j = partner_[l];
+        ContactLanes &b = lanes_;
+        for (int k = 0; k < 3; ++k) {
+            b.vi[k][l] = a_.v[3 * i + k];
+            b.vj[k][l] = a_.v[3 * j + k];
+            b.wi[k][l] = a_.w[3 * i + k];
+            b.wj[k][l] = a_.w[3 * j + k];
+        }
+        b.radi[l] = a_.radius[i];
+        b.radj[l] = a_.radius[j];
+        b.mass_i[l] = a_.mass[i];
+        b.mass_j[l] = a_.mass[j];
+        b.frozen_i[l] = a_.frozen[i];
+        b.frozen_j[l] = a_.frozen[j];
+        if constexpr (M != GRAN_HOOKE) {
+            const double *shear = slot_[l] == NeighborList::kNoHistory ? kZero : out_.pool->shear(slot_[l]);
+            for (int k = 0; k < 3; ++k) b.shear[k][l] = shear[k];
+        }
     }
 
     // Lane l's updated history into its slot, saved first when it changed.
