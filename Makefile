@@ -61,9 +61,9 @@ build/obj/%.o: src/%.cpp $(wildcard src/*.hpp) include/gran.h
 	@mkdir -p $(dir $@)
 	$(CXX) $(CXXFLAGS) $(GRAN_CXXFLAGS) $(OPENMP) -MMD -MP -c $< -o $@
 
-# The vector-lane loops (src/lanes.cpp) vectorize only where the compiler may
-# evaluate both sides of a select; their denominators are safe either way, so no
-# floating-point exception is raised that the scalar code would not raise.
+# The vector-lane loops (src/lanes.cpp) vectorize only where the compiler may form
+# values that a select then discards. That needs -fno-trapping-math; the loops hold off
+# any traps the caller has enabled while they run (see TrapsHeld there).
 build/obj/lanes.o build/sanitize/obj/lanes.o build/tsan/obj/lanes.o: GRAN_CXXFLAGS += -fno-trapping-math
 
 $(STATIC): $(OBJS)

@@ -3,6 +3,7 @@
 #include "lanes.hpp"
 
 #include <algorithm>
+#include <cfenv>
 
 namespace gran {
 
@@ -27,6 +28,30 @@ namespace gran {
 #endif
 
 namespace {
+
+// This file is compiled without -ftrapping-math (see the Makefile), so that the compiler
+// may form values its selects then discard, and may form them from other operands than
+// the code names: a discarded lane can divide by zero. While a loop runs, any
+// floating-point traps the caller has enabled are therefore held off, and the flags the
+// loop raises are dropped with the environment put back.
+class TrapsHeld {
+public:
+    TrapsHeld() {
+#if defined(__GLIBC__)
+        held_ = fegetexcept() != 0; // traps are rarely on: then nothing is to do
+#endif
+        if (held_) feholdexcept(&saved_);
+    }
+    ~TrapsHeld() {
+        if (held_) fesetenv(&saved_);
+    }
+    TrapsHeld(const TrapsHeld &) = delete;
+    TrapsHeld &operator=(const TrapsHeld &) = delete;
+
+private:
+    fenv_t saved_;
+    bool held_ = true;
+};
 
 template <gran_model M, Update U>
 [[gnu::always_inline]] inline void lanes_loop(const KernelParams &kp, ContactLanes &b, size_t n) {
@@ -58,6 +83,7 @@ template <gran_model M>
 } // namespace
 
 GRAN_CLONES void contact_lanes(gran_model m, const KernelParams &kp, ContactLanes &lanes, size_t n) {
+    const TrapsHeld traps;
     switch (m) {
     case GRAN_HOOKE: lanes_of<GRAN_HOOKE>(kp, lanes, n); break;
     case GRAN_HOOKE_HISTORY: lanes_of<GRAN_HOOKE_HISTORY>(kp, lanes, n); break;
@@ -164,12 +190,14 @@ template <int Fields>
 
 GRAN_CLONES size_t kick_drift_lanes(const VerletArrays &a, size_t begin, size_t end, const double *held,
                                     double trigger) {
+    const TrapsHeld traps;
     return held ? kick_drift_runs<true>(a, begin, end, held, trigger)
                 : kick_drift_runs<false>(a, begin, end, held, trigger);
 }
 
 GRAN_CLONES double kick_lanes(const VerletArrays &a, const FieldForces *fields, size_t begin, size_t end,
                               double limit, size_t &over) {
+    const TrapsHeld traps;
     if (!fields) return kick_runs<0>(a, fields, begin, end, limit, over);
     if (!fields->external) return kick_runs<1>(a, fields, begin, end, limit, over);
     return kick_runs<2>(a, fields, begin, end, limit, over);

@@ -140,6 +140,51 @@ static void test_empty_system_steps_without_traps(void **state) {
     }
 }
 
+/* A dense pile steps with floating-point exceptions trapping, for every law, and the
+ * traps are still on afterwards: the vector lanes, which may form values their selects
+ * discard (a division by zero in a lane of a frozen particle, say), hold the caller's
+ * traps off while they run and put them back. The pile has sliding contacts, a frozen particle, a floor, limit_damping (the
+ * attractive normal forces it clamps) and, for one pass, kt = 0 (the Coulomb rescaling's
+ * division by kt). */
+static void test_dense_steps_without_traps(void **state) {
+    (void)state;
+    enum { N = 6 * 6 * 6 };
+    const gran_model models[4] = {GRAN_HOOKE, GRAN_HOOKE_HISTORY, GRAN_HERTZ_HISTORY, GRAN_HERTZIAN};
+    const int periodic[3] = {1, 1, 0};
+    const double lo[3] = {0, 0, 0}, hi[3] = {6, 6, 12}, g[3] = {0.5, 0, -9.81};
+    double x[3 * N], v[3 * N], w[3 * N], r[N], rho[N];
+    for (int m = 0; m < 4; ++m)
+        for (int kt_zero = 0; kt_zero < 2; ++kt_zero) {
+            gran_system *sys = make_system(lo, hi, periodic, 5e-5, models[m], 2e5, 50, 0.5, 1);
+            uint64_t seed = 11;
+            for (size_t i = 0; i < N; ++i) {
+                const size_t c[3] = {i % 6, (i / 6) % 6, i / 36};
+                for (int d = 0; d < 3; ++d) {
+                    x[3 * i + d] = c[d] * (d == 2 ? 0.95 : 1.0) + 0.5;
+                    v[3 * i + d] = splitmix_uniform(&seed) - 0.5;
+                    w[3 * i + d] = 10.0 * (splitmix_uniform(&seed) - 0.5);
+                }
+                r[i] = 0.5;
+                rho[i] = 1.0;
+            }
+            assert_ok(gran_add_particles(sys, N, x, v, w, r, rho, NULL), sys);
+            assert_ok(gran_set_gravity(sys, g), sys);
+            assert_ok(gran_set_frozen(sys, 3, 1), sys);
+            assert_ok(gran_set_limit_damping(sys, 1), sys);
+            if (kt_zero) assert_ok(gran_set_tangential(sys, 0.0, 25.0), sys);
+            int id = -1;
+            assert_ok(gran_add_wall_plane(sys, 2, 0.0, +1, &id), sys);
+            feenableexcept(FE_INVALID | FE_DIVBYZERO | FE_OVERFLOW);
+            const gran_status st = gran_step(sys, 400);
+            const int traps = fegetexcept(); /* the caller's, put back */
+            fedisableexcept(FE_INVALID | FE_DIVBYZERO | FE_OVERFLOW);
+            assert_ok(st, sys);
+            assert_int_equal(traps, FE_INVALID | FE_DIVBYZERO | FE_OVERFLOW);
+            assert_true(gran_contact_count(sys) > N);
+            gran_destroy(sys);
+        }
+}
+
 /* Freezing a particle zeroes what it reports at once, not only after a step. */
 static void test_freezing_zeroes_reported_force(void **state) {
     (void)state;
@@ -170,6 +215,7 @@ int main(void) {
         cmocka_unit_test(test_mass_out_of_range_is_refused),
         cmocka_unit_test(test_huge_count_is_refused_before_reading),
         cmocka_unit_test(test_empty_system_steps_without_traps),
+        cmocka_unit_test(test_dense_steps_without_traps),
         cmocka_unit_test(test_freezing_zeroes_reported_force),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
