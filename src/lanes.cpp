@@ -11,8 +11,10 @@ namespace gran {
 // GRAN_LANES_BASELINE asks for the baseline alone.
 #if defined(GRAN_LANES_ISA)
 #define GRAN_CLONES [[gnu::target(GRAN_LANES_ISA)]]
-#elif defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__) && \
-    !defined(GRAN_LANES_BASELINE)
+#elif defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(GRAN_LANES_BASELINE) && \
+    !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
+// (not under the sanitizers: the loader runs the choosing code before their runtimes
+// start, which ThreadSanitizer does not survive)
 #define GRAN_CLONES [[gnu::target_clones("avx512f", "avx2", "default")]]
 #else
 #define GRAN_CLONES

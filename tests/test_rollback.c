@@ -175,11 +175,12 @@ static void test_dense_steps_without_traps(void **state) {
             int id = -1;
             assert_ok(gran_add_wall_plane(sys, 2, 0.0, +1, &id), sys);
             feenableexcept(FE_INVALID | FE_DIVBYZERO | FE_OVERFLOW);
+            const int enabled = fegetexcept(); /* none under Valgrind, which does not trap */
             const gran_status st = gran_step(sys, 400);
             const int traps = fegetexcept(); /* the caller's, put back */
             fedisableexcept(FE_INVALID | FE_DIVBYZERO | FE_OVERFLOW);
             assert_ok(st, sys);
-            assert_int_equal(traps, FE_INVALID | FE_DIVBYZERO | FE_OVERFLOW);
+            assert_int_equal(traps, enabled);
             assert_true(gran_contact_count(sys) > N);
             gran_destroy(sys);
         }
