@@ -63,7 +63,7 @@ build/obj/%.o: src/%.cpp $(wildcard src/*.hpp) include/gran.h
 
 # The vector-lane loops (src/lanes.cpp) vectorize only where the compiler may form
 # values that a select then discards. That needs -fno-trapping-math; the loops hold off
-# any traps the caller has enabled while they run (see TrapsHeld there).
+# the caller's floating-point traps and flags while they run (see FloatingPointHeld).
 build/obj/lanes.o build/sanitize/obj/lanes.o build/tsan/obj/lanes.o: GRAN_CXXFLAGS += -fno-trapping-math
 
 $(STATIC): $(OBJS)

@@ -4,6 +4,9 @@
 
 #include <algorithm>
 #include <cfenv>
+#if defined(__SSE2__)
+#include <immintrin.h>
+#endif
 
 namespace gran {
 
@@ -33,26 +36,31 @@ namespace {
 
 // This file is compiled without -ftrapping-math (see the Makefile), so that the compiler
 // may form values its selects then discard, and may form them from other operands than
-// the code names: a discarded lane can divide by zero. While a loop runs, any
-// floating-point traps the caller has enabled are therefore held off, and the flags the
-// loop raises are dropped with the environment put back.
-class TrapsHeld {
+// the code names: a discarded lane can divide by zero. While a loop runs, the caller's
+// floating-point environment is therefore set aside, with any traps it enables held
+// off, and put back after: the flags the loop raises are dropped, and the caller sees
+// neither a trap nor a flag that the scalar arithmetic would not have raised.
+class FloatingPointHeld {
 public:
-    TrapsHeld() {
-#if defined(__GLIBC__)
-        held_ = fegetexcept() != 0; // traps are rarely on: then nothing is to do
+#if defined(__SSE2__)
+    // The loops use SSE and AVX only, whose environment is MXCSR: saving and setting it
+    // costs a few cycles, against a hundred or more for the whole x87 and SSE one.
+    FloatingPointHeld() : saved_(_mm_getcsr()) { _mm_setcsr((saved_ | kAllMasked) & ~kAllFlags); }
+    ~FloatingPointHeld() { _mm_setcsr(saved_); }
+#else
+    FloatingPointHeld() { feholdexcept(&saved_); }
+    ~FloatingPointHeld() { fesetenv(&saved_); }
 #endif
-        if (held_) feholdexcept(&saved_);
-    }
-    ~TrapsHeld() {
-        if (held_) fesetenv(&saved_);
-    }
-    TrapsHeld(const TrapsHeld &) = delete;
-    TrapsHeld &operator=(const TrapsHeld &) = delete;
+    FloatingPointHeld(const FloatingPointHeld &) = delete;
+    FloatingPointHeld &operator=(const FloatingPointHeld &) = delete;
 
 private:
+#if defined(__SSE2__)
+    static constexpr unsigned kAllMasked = 0x1f80, kAllFlags = 0x3f;
+    unsigned saved_;
+#else
     fenv_t saved_;
-    bool held_ = true;
+#endif
 };
 
 template <gran_model M, Update U>
@@ -85,7 +93,7 @@ template <gran_model M>
 } // namespace
 
 GRAN_CLONES void contact_lanes(gran_model m, const KernelParams &kp, ContactLanes &lanes, size_t n) {
-    const TrapsHeld traps;
+    const FloatingPointHeld environment;
     switch (m) {
     case GRAN_HOOKE: lanes_of<GRAN_HOOKE>(kp, lanes, n); break;
     case GRAN_HOOKE_HISTORY: lanes_of<GRAN_HOOKE_HISTORY>(kp, lanes, n); break;
@@ -192,14 +200,14 @@ template <int Fields>
 
 GRAN_CLONES size_t kick_drift_lanes(const VerletArrays &a, size_t begin, size_t end, const double *held,
                                     double trigger) {
-    const TrapsHeld traps;
+    const FloatingPointHeld environment;
     return held ? kick_drift_runs<true>(a, begin, end, held, trigger)
                 : kick_drift_runs<false>(a, begin, end, held, trigger);
 }
 
 GRAN_CLONES double kick_lanes(const VerletArrays &a, const FieldForces *fields, size_t begin, size_t end,
                               double limit, size_t &over) {
-    const TrapsHeld traps;
+    const FloatingPointHeld environment;
     if (!fields) return kick_runs<0>(a, fields, begin, end, limit, over);
     if (!fields->external) return kick_runs<1>(a, fields, begin, end, limit, over);
     return kick_runs<2>(a, fields, begin, end, limit, over);

@@ -141,9 +141,10 @@ static void test_empty_system_steps_without_traps(void **state) {
 }
 
 /* A dense pile steps with floating-point exceptions trapping, for every law, and the
- * traps are still on afterwards: the vector lanes, which may form values their selects
- * discard (a division by zero in a lane of a frozen particle, say), hold the caller's
- * traps off while they run and put them back. The pile has sliding contacts, a frozen particle, a floor, limit_damping (the
+ * traps are still on afterwards; stepped on without traps, it raises no invalid,
+ * divide-by-zero or overflow flag. The vector lanes, which may form values their
+ * selects discard (a division by zero in a lane of a frozen particle, say), set the
+ * caller's floating-point environment aside while they run and put it back. The pile has sliding contacts, a frozen particle, a floor, limit_damping (the
  * attractive normal forces it clamps) and, for one pass, kt = 0 (the Coulomb rescaling's
  * division by kt). */
 static void test_dense_steps_without_traps(void **state) {
@@ -181,6 +182,10 @@ static void test_dense_steps_without_traps(void **state) {
             fedisableexcept(FE_INVALID | FE_DIVBYZERO | FE_OVERFLOW);
             assert_ok(st, sys);
             assert_int_equal(traps, enabled);
+            /* without traps, no flag is raised that the arithmetic as written would not */
+            feclearexcept(FE_ALL_EXCEPT);
+            assert_ok(gran_step(sys, 100), sys);
+            assert_int_equal(fetestexcept(FE_INVALID | FE_DIVBYZERO | FE_OVERFLOW), 0);
             assert_true(gran_contact_count(sys) > N);
             gran_destroy(sys);
         }
