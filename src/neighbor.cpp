@@ -24,6 +24,7 @@ struct Grid {
     long cells[3];
     bool periodic[3];
     int slow, middle, fast; // the axes, from slowest varying to fastest
+    long interior[27];      // the numbers of the cells around one away from the edges, less its own
 
     long cell_of(int axis, double x) const {
         const long c = static_cast<long>((x - origin[axis]) * inv_width[axis]);
@@ -85,6 +86,11 @@ Grid make_grid(const Particles &p, const Box &box, double skin) {
     g.slow = axes[0];
     g.middle = axes[1];
     g.fast = axes[2];
+    const long step[3] = {long(g.flat(1, 0, 0)), long(g.flat(0, 1, 0)), long(g.flat(0, 0, 1))};
+    for (int offset = 0; offset < 27; ++offset) {
+        const int d[3] = {offset % 3 - 1, (offset / 3) % 3 - 1, offset / 9 - 1};
+        g.interior[offset] = d[0] * step[0] + d[1] * step[1] + d[2] * step[2];
+    }
     return g;
 }
 
@@ -138,10 +144,8 @@ struct Stencil {
         bool interior = true;
         for (int a = 0; a < 3; ++a) interior = interior && ci[a] > 0 && ci[a] + 1 < g.cells[a];
         if (interior) { // the common case: no wrapping, no edge, the offsets of any cell
-            const long step[3] = {long(g.flat(1, 0, 0)), long(g.flat(0, 1, 0)), long(g.flat(0, 0, 1))};
             for (int offset = 0; offset < 27; ++offset) {
-                const int d[3] = {offset % 3 - 1, (offset / 3) % 3 - 1, offset / 9 - 1};
-                around[offset] = static_cast<size_t>(long(home) + d[0] * step[0] + d[1] * step[1] + d[2] * step[2]);
+                around[offset] = static_cast<size_t>(long(home) + g.interior[offset]);
                 code[offset] = NeighborList::kNoShift;
             }
             count = 27;
