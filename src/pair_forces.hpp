@@ -229,9 +229,10 @@ private:
 // BlockOutput), and erases the history of pairs that have come apart; returns the
 // number of contacts. With saved, the history of every pair the evaluation changes is
 // recorded there first, so that the change can be undone. With Track, every contact
-// is evaluated alone and recorded in the tracker as well. The list is read in runs of
-// entries: scan_pairs() flags the runs' touching and opened pairs in vector lanes,
-// and the touching ones go on to the contact law in batches, in list order.
+// is evaluated alone and recorded in the tracker as well; otherwise the touching pairs
+// go on to the contact law in batches of vector lanes (LaneBatch), in list order. (A
+// scan of the list in vector lanes was measured slower than this row loop, whose
+// touching test predicts well.)
 template <gran_model M, bool Track>
 inline size_t block_pairs(const PairArrays &a, const KernelParams kp, size_t begin, size_t end,
                           const BlockOutput &out) {
