@@ -43,6 +43,13 @@ double largest_cutoff(const Particles &p, double skin) {
     return 2.0 * rmax + skin;
 }
 
+// The offset-th of the 27 cells around one: -1, 0 or 1 cells along each axis.
+void around_offset(int offset, int d[3]) {
+    d[0] = offset % 3 - 1;
+    d[1] = (offset / 3) % 3 - 1;
+    d[2] = offset / 9 - 1;
+}
+
 Grid make_grid(const Particles &p, const Box &box, double skin) {
     const double cutoff = largest_cutoff(p, skin);
     const size_t n = p.size();
@@ -88,7 +95,8 @@ Grid make_grid(const Particles &p, const Box &box, double skin) {
     g.fast = axes[2];
     const long step[3] = {long(g.flat(1, 0, 0)), long(g.flat(0, 1, 0)), long(g.flat(0, 0, 1))};
     for (int offset = 0; offset < 27; ++offset) {
-        const int d[3] = {offset % 3 - 1, (offset / 3) % 3 - 1, offset / 9 - 1};
+        int d[3];
+        around_offset(offset, d);
         g.interior[offset] = d[0] * step[0] + d[1] * step[1] + d[2] * step[2];
     }
     return g;
@@ -153,7 +161,8 @@ struct Stencil {
         }
         count = 0;
         for (int offset = 0; offset < 27; ++offset) {
-            const int d[3] = {offset % 3 - 1, (offset / 3) % 3 - 1, offset / 9 - 1};
+            int d[3];
+            around_offset(offset, d);
             long c[3];
             int s[3];
             bool inside = true;

@@ -89,21 +89,23 @@ inline uint32_t history_slot(const PairArrays &a, const KernelParams &kp, const 
     return slot;
 }
 
+// With out.saved, records the history of entry e (row i) as it was, when the
+// evaluation has changed it, so that the change can be undone.
+inline void save_if_changed(const BlockOutput &out, size_t i, size_t e, const double was[3], const double now[3]) {
+    if (out.saved && !std::equal(was, was + 3, now)) out.saved->push_back({i, e, {was[0], was[1], was[2]}, 1});
+}
+
 // A touching pair (i, j) of list entry e, evaluated alone and recorded in the tracker
-// with the parts of its force.
+// with the parts of its force; del = xi - xj(image), rsq = |del|^2.
 template <gran_model M>
 [[gnu::noinline]] void tracked_pair(const PairArrays &a, const KernelParams &kp, const BlockOutput &out,
-                                    size_t i, size_t e) {
-    const uint32_t j = NeighborList::partner(a.entries[e]);
-    double del[3];
-    const double rsq = pair_separation(a.x, &a.shift[0][0], i, a.entries[e], del);
+                                    size_t i, uint32_t j, size_t e, const double del[3], double rsq) {
     const double radi = a.radius[i], radj = a.radius[j];
-    double *shear = nullptr, fresh[3] = {0.0, 0.0, 0.0};
-    SavedHistory before;
+    double *shear = nullptr, fresh[3] = {0.0, 0.0, 0.0}, was[3] = {0.0, 0.0, 0.0};
     if constexpr (M != GRAN_HOOKE) {
         const uint32_t slot = history_slot(a, kp, out, e);
         shear = slot == NeighborList::kNoHistory ? fresh : out.pool->shear(slot);
-        if (out.saved) before = {i, e, {shear[0], shear[1], shear[2]}, 1};
+        std::copy(shear, shear + 3, was);
     }
     const double meff = effective_mass(a.mass[i], a.mass[j], a.frozen[i], a.frozen[j]);
 
@@ -112,8 +114,7 @@ template <gran_model M>
     contact_force<M, Body::particle, true>(kp, del, rsq, radi, radj, &a.v[3 * i], &a.v[3 * j], &a.w[3 * i],
                                            &a.w[3 * j], meff, shear, fij, tor, &parts);
     out.tracker->add_pair(*a.particles, i, j, del, std::sqrt(rsq), fij, tor, shear, parts, *out.constants);
-    if constexpr (M != GRAN_HOOKE)
-        if (out.saved && !std::equal(shear, shear + 3, before.shear)) out.saved->push_back(before);
+    if constexpr (M != GRAN_HOOKE) save_if_changed(out, i, e, was, shear);
     const double ti[3] = {radi * tor[0], radi * tor[1], radi * tor[2]};
     const double tj[3] = {radj * tor[0], radj * tor[1], radj * tor[2]};
     add_contact(a, out, i, j, fij, ti, tj);
@@ -138,13 +139,13 @@ class LaneBatch {
 public:
     LaneBatch(const PairArrays &a, const KernelParams &kp, const BlockOutput &out) : a_(a), kp_(kp), out_(out) {}
 
-    // The touching pair (i, entry e), del = xi - xj(image), rsq = |del|^2. Its
+    // The touching pair (i, j) of entry e, del = xi - xj(image), rsq = |del|^2. Its
     // particles' values are read when the batch is evaluated, all in one loop, so
     // that the reads wait for memory together.
-    void add(size_t i, size_t e, const double del[3], double rsq) {
+    void add(size_t i, uint32_t j, size_t e, const double del[3], double rsq) {
         const size_t l = n_++;
         row_[l] = uint32_t(i);
-        partner_[l] = NeighborList::partner(a_.entries[e]);
+        partner_[l] = j;
         lanes_.rsq[l] = rsq;
         for (int k = 0; k < 3; ++k) lanes_.del[k][l] = del[k];
         if constexpr (M != GRAN_HOOKE) {
@@ -210,8 +211,7 @@ private:
         if (slot_[l] == NeighborList::kNoHistory) return; // stays zero (see history_slot)
         double *shear = out_.pool->shear(slot_[l]);
         const double updated[3] = {lanes_.shear[0][l], lanes_.shear[1][l], lanes_.shear[2][l]};
-        if (out_.saved && !std::equal(shear, shear + 3, updated))
-            out_.saved->push_back({row_[l], entry_[l], {shear[0], shear[1], shear[2]}, 1});
+        save_if_changed(out_, row_[l], entry_[l], shear, updated);
         std::copy(updated, updated + 3, shear);
     }
 
@@ -244,15 +244,16 @@ inline size_t block_pairs(const PairArrays &a, const KernelParams kp, size_t beg
         const double radi = radius[i];
         const size_t row_end = row_start[i + 1];
         for (size_t e = row_start[i]; e < row_end; ++e) {
+            const uint32_t j = NeighborList::partner(entries[e]);
             double del[3];
             const double rsq = pair_separation(x, shift, i, entries[e], del);
-            const double radsum = radi + radius[NeighborList::partner(entries[e])];
+            const double radsum = radi + radius[j];
             if (rsq < radsum * radsum) {
                 if constexpr (Track) {
-                    tracked_pair<M>(a, kp, out, i, e);
+                    tracked_pair<M>(a, kp, out, i, j, e, del, rsq);
                     ++contacts;
                 } else {
-                    batch.add(i, e, del, rsq);
+                    batch.add(i, j, e, del, rsq);
                 }
             } else if (M != GRAN_HOOKE && slots[e] != NeighborList::kNoHistory) {
                 opened_pair<Track>(a, out, i, e);
