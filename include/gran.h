@@ -184,9 +184,11 @@ GRAN_API gran_status gran_set_gravity(gran_system *sys, const double g[3]);
 /**
  * @brief Set the neighbor-list skin distance (default 0.1 length units).
  *
- * Pairs closer than Ri + Rj + skin are listed; the list is rebuilt when any particle has
- * moved more than skin/2 since the last build. A step that moves any particle more than
- * skin/2 fails with ::GRAN_ERR_UNSTABLE.
+ * Pairs closer than Ri + Rj + skin are listed. The list is rebuilt once it could miss a
+ * contact: when some particle has moved more than skin/2 since the last build and the
+ * displacements since then no longer fit in a box whose diagonal is one skin (a flow
+ * that carries every particle along is not rebuilt for that). A step that moves any
+ * particle more than skin/2 fails with ::GRAN_ERR_UNSTABLE.
  * @param[in,out] sys  The system.
  * @param[in]      skin Finite and > 0.
  * @return ::GRAN_OK on success.

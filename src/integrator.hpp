@@ -34,17 +34,28 @@ public:
 
     // First half kick, then drift, on up to threads threads. In the same pass, compares
     // the new positions with held ones (3 per particle, or null for none), when check.
-    // Returns whether any particle moved farther than sqrt(trigger) from its held
-    // position (always, without held ones; never, without check).
-    bool initial(Particles &p, const double *held, bool check, double trigger, size_t threads) const {
+    // Returns whether the list built at the held positions may miss a pair closer than
+    // Ri + Rj (always, without held ones; never, without check).
+    //
+    // It cannot while every particle is within skin/2 of its held position. Nor can it
+    // while the displacements d fit in a box whose diagonal is at most a skin: each
+    // particle is then within skin/2 of the box's centre c, and two particles close a
+    // gap by at most |(d_i - c) - (d_j - c)| <= skin. A flow that carries all particles
+    // along (a chute over its base, a shear band) is thus rebuilt when the displacements
+    // differ by a skin, not whenever the fastest particle has moved half of one.
+    bool initial(Particles &p, const double *held, bool check, double skin, size_t threads) const {
         if (!check) held = nullptr;
-        std::array<size_t, kMaxThreads> moved{};
+        std::array<Displacements, kMaxThreads> moved{};
         const VerletArrays arrays = arrays_of(p);
+        const double trigger = 0.25 * skin * skin;
         for_chunks(threads, p.size(), [&, held, trigger](size_t t, size_t begin, size_t end) {
             moved[t] = kick_drift_lanes(arrays, begin, end, held, trigger);
         });
         if (!check) return false;
-        return !held || std::any_of(moved.begin(), moved.end(), [](size_t m) { return m > 0; });
+        if (!held) return true;
+        Displacements all;
+        for (const Displacements &m : moved) all.merge(m);
+        return all.far > 0 && !(all.spread_sq() <= skin * skin);
     }
 
     // Second half kick, on up to threads threads, after completing each particle's force

@@ -127,12 +127,13 @@ template <class F> [[gnu::always_inline]] inline void each_axis(F &&f) {
 }
 
 template <bool Held>
-[[gnu::always_inline]] inline size_t kick_drift_runs(const VerletArrays &a, size_t begin, size_t end,
-                                                     const double *held, double trigger) {
+[[gnu::always_inline]] inline Displacements kick_drift_runs(const VerletArrays &a, size_t begin, size_t end,
+                                                            const double *held, double trigger) {
     double *__restrict x = a.x, *__restrict v = a.v, *__restrict w = a.w;
     const double *__restrict f = a.f, *__restrict t = a.t;
     const double dtv = a.dtv;
     size_t far = 0;
+    double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
     for (size_t first = begin; first < end; first += kRun) {
         const size_t n = end - first < kRun ? end - first : kRun;
         double dtfm[kRun], dtirotate[kRun];
@@ -150,12 +151,20 @@ template <bool Held>
                 if constexpr (Held) {
                     const double d = xk - held[3 * i + k];
                     d2 += d * d;
+                    lo[k] = lo[k] < d ? lo[k] : d;
+                    hi[k] = hi[k] > d ? hi[k] : d;
                 }
             });
             far += d2 > trigger;
         }
     }
-    return Held ? far : 0;
+    Displacements moved;
+    if constexpr (Held) {
+        moved.far = far;
+        std::copy(lo, lo + 3, moved.lo);
+        std::copy(hi, hi + 3, moved.hi);
+    }
+    return moved;
 }
 
 // Fields: 0 none, 1 gravity, 2 gravity and external forces.
@@ -198,8 +207,8 @@ template <int Fields>
 
 } // namespace
 
-GRAN_CLONES size_t kick_drift_lanes(const VerletArrays &a, size_t begin, size_t end, const double *held,
-                                    double trigger) {
+GRAN_CLONES Displacements kick_drift_lanes(const VerletArrays &a, size_t begin, size_t end, const double *held,
+                                           double trigger) {
     const FloatingPointHeld environment;
     return held ? kick_drift_runs<true>(a, begin, end, held, trigger)
                 : kick_drift_runs<false>(a, begin, end, held, trigger);

@@ -10,6 +10,7 @@
 // agree with the scalar code (and LAMMPS) to the bit.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -85,10 +86,32 @@ struct VerletArrays {
     double dtv, dtf, dtfrotate;
 };
 
-// The first half kick and the drift of particles [begin, end). Returns how many of
-// them end farther than sqrt(trigger) from their held positions (3 per particle), or
-// 0 without held ones.
-size_t kick_drift_lanes(const VerletArrays &a, size_t begin, size_t end, const double *held, double trigger);
+// How particles have moved since their held positions: how many moved farther than a
+// trigger distance, and the box that bounds their displacements (lo, hi per axis).
+struct Displacements {
+    size_t far = 0;
+    double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+
+    void merge(const Displacements &d) {
+        far += d.far;
+        for (int k = 0; k < 3; ++k) {
+            lo[k] = std::min(lo[k], d.lo[k]);
+            hi[k] = std::max(hi[k], d.hi[k]);
+        }
+    }
+    // The square of the box's diagonal.
+    double spread_sq() const {
+        double s = 0.0;
+        for (int k = 0; k < 3; ++k) s += (hi[k] - lo[k]) * (hi[k] - lo[k]);
+        return s;
+    }
+};
+
+// The first half kick and the drift of particles [begin, end). With held positions (3
+// per particle), returns how the particles moved from them, counting those that end
+// farther than sqrt(trigger); without, returns an empty Displacements.
+Displacements kick_drift_lanes(const VerletArrays &a, size_t begin, size_t end, const double *held,
+                               double trigger);
 
 // The second half kick of particles [begin, end), after completing each one's force
 // with fields, when given. Returns the largest next_drift_sq() of them, and counts

@@ -432,7 +432,7 @@ void System::step(int64_t nsteps) {
         // ones.
         drift_bound += std::sqrt(next.drift_sq);
         const bool check = !(drift_bound < 0.45 * skin_);
-        const bool moved_far = verlet_.initial(p_, neighbors_.held_positions(p_), check, 0.25 * skin_ * skin_, threads_);
+        const bool moved_far = verlet_.initial(p_, neighbors_.held_positions(p_), check, skin_, threads_);
         profile_.integrate_seconds += seconds_now() - started;
         // Reordering on a fixed schedule, not at rebuilds, keeps the order of summation
         // independent of the skin (results are bitwise the same on open axes; on

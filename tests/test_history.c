@@ -481,6 +481,104 @@ static void test_resetup_keeps_history(void **state) {
     gran_destroy(touched);
 }
 
+/* ---- the rebuild rule ------------------------------------------------------------------ */
+
+/* Touching pairs counted by brute force over all pairs, with minimum images in a fully
+ * periodic cubic box of side L: those closer than (Ri + Rj)(1 + margin). */
+static size_t overlaps(const gran_system *sys, double L, double margin) {
+    const size_t n = gran_count(sys);
+    double *x = malloc(3 * n * sizeof *x), *r = malloc(n * sizeof *r);
+    assert_ok(gran_get_positions(sys, x, n), sys);
+    assert_ok(gran_get_radii(sys, r, n), sys);
+    size_t count = 0;
+    for (size_t i = 0; i < n; ++i)
+        for (size_t j = i + 1; j < n; ++j) {
+            double rsq = 0.0;
+            for (int a = 0; a < 3; ++a) {
+                double d = x[3 * i + a] - x[3 * j + a];
+                d -= L * round(d / L);
+                rsq += d * d;
+            }
+            const double cut = (r[i] + r[j]) * (1.0 + margin);
+            count += rsq < cut * cut;
+        }
+    free(x);
+    free(r);
+    return count;
+}
+
+enum { GAS_SIDE = 8 };
+
+/* A dense gas in a periodic cube: spheres of radii 0.40-0.49 on a unit lattice, each
+ * moving with drift plus a random velocity of up to 2 per axis; when counter, the layers
+ * of odd y move against the drift instead, and every fourth sphere is frozen. Steps it,
+ * requires that every step finds exactly the pairs that touch, and returns the number of
+ * neighbor-list builds. */
+static int64_t gas_builds(const double drift[3], int counter, int steps) {
+    const double L = GAS_SIDE, lo[3] = {0, 0, 0}, hi[3] = {L, L, L};
+    const int periodic[3] = {1, 1, 1};
+    gran_system *sys = make_system(lo, hi, periodic, 2e-4, GRAN_HOOKE_HISTORY, 2e5, 20.0, 0.5, 1);
+    assert_ok(gran_set_skin(sys, 0.1), sys);
+    const size_t n = GAS_SIDE * GAS_SIDE * GAS_SIDE;
+    double *x = calloc(3 * n, sizeof *x), *v = calloc(3 * n, sizeof *v);
+    double *r = calloc(n, sizeof *r), *rho = calloc(n, sizeof *rho);
+    uint64_t seed = 7;
+    for (size_t i = 0; i < n; ++i) {
+        const size_t c[3] = {i % GAS_SIDE, (i / GAS_SIDE) % GAS_SIDE, i / (GAS_SIDE * GAS_SIDE)};
+        const double sign = counter && c[1] % 2 ? -1.0 : 1.0;
+        for (int a = 0; a < 3; ++a) {
+            x[3 * i + a] = c[a] + 0.5;
+            v[3 * i + a] = sign * drift[a] + 4.0 * (uniform(&seed) - 0.5);
+        }
+        r[i] = 0.40 + 0.09 * uniform(&seed);
+        rho[i] = 1.0;
+    }
+    assert_ok(gran_add_particles(sys, n, x, v, NULL, r, rho, NULL), sys);
+    for (size_t i = 0; counter && i < n; i += 4) assert_ok(gran_set_frozen(sys, (int64_t)i, 1), sys);
+    size_t touching = 0;
+    for (int s = 0; s < steps; ++s) {
+        assert_ok(gran_step(sys, 1), sys);
+        const size_t found = gran_contact_count(sys);
+        /* (a margin either side, for pairs exactly at contact, rounded otherwise here) */
+        assert_true(found >= overlaps(sys, L, -1e-12));
+        assert_true(found <= overlaps(sys, L, 1e-12));
+        touching += found;
+    }
+    assert_true(touching > (size_t)steps); /* the gas collides */
+    gran_profile profile;
+    assert_ok(gran_get_profile(sys, &profile), sys);
+    free(x);
+    free(v);
+    free(r);
+    free(rho);
+    gran_destroy(sys);
+    return profile.neighbor_builds;
+}
+
+/* A gas carried along by a common drift: the list is rebuilt when the displacements
+ * spread by a skin, not when the drift has carried the particles skin/2; and no contact
+ * is missed. The fastest sphere moves at least 43 - 2 sqrt(3), a skin/2 of 0.05 every 6
+ * steps. */
+static void test_drift_does_not_rebuild(void **state) {
+    (void)state;
+    const int steps = test_quick() ? 120 : 600;
+    const double drift[3] = {40.0, 15.0, 5.0};
+    const int64_t builds = gas_builds(drift, 0, steps);
+    assert_true(builds >= 2);
+    assert_true(builds * 6 * 4 <= steps);
+}
+
+/* Streams that cross, over frozen spheres: the displacements spread as fast as the
+ * particles move, the list is rebuilt as often as the fastest one needs, and no contact
+ * is missed. */
+static void test_crossing_streams_miss_no_contact(void **state) {
+    (void)state;
+    const int steps = test_quick() ? 120 : 600;
+    const double drift[3] = {40.0, 0.0, 0.0};
+    const int64_t builds = gas_builds(drift, 1, steps);
+    assert_true(builds * 8 >= steps); /* a skin of 0.1 closes within 0.1 / (2 x 42 x 2e-4) = 6 steps */
+}
+
 int main(void) {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_history_survives_rebuilds_exactly),
@@ -490,6 +588,8 @@ int main(void) {
         cmocka_unit_test(test_frozen_effective_mass),
         cmocka_unit_test(test_setup_does_not_advance_history),
         cmocka_unit_test(test_resetup_keeps_history),
+        cmocka_unit_test(test_drift_does_not_rebuild),
+        cmocka_unit_test(test_crossing_streams_miss_no_contact),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
