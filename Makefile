@@ -115,7 +115,8 @@ check: all header-check symbols-check $(TESTS) python-check fortran-check cross-
 # requires the same checkpoint bytes from all, and from the library as it is built.
 ISA_OBJS := $(filter-out build/obj/lanes.o,$(OBJS))
 ISAS := baseline avx2 avx512f
-ISA_FLAG = $(if $(filter baseline,$*),-DGRAN_LANES_BASELINE,-DGRAN_LANES_ISA='"$*"')
+ISA_FLAG = $(if $(filter baseline,$*),-DGRAN_LANES_BASELINE,-DGRAN_LANES_ISA='"$*"') \
+    $(if $(filter avx512f,$*),-DGRAN_LANES_AVX512,)
 
 build/isa/lanes-%.o: src/lanes.cpp $(wildcard src/*.hpp) include/gran.h
 	@mkdir -p $(dir $@)

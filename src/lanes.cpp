@@ -23,6 +23,14 @@ namespace gran {
 #define GRAN_CLONES
 #endif
 
+// The Verlet passes have loops of their own for AVX-512 (kick_drift_groups, kick_groups),
+// chosen when the CPU has it; make isa-check runs them in its AVX-512 build, and the
+// loops the compiler vectorizes in the others.
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__)) && !defined(GRAN_LANES_BASELINE) && \
+    (!defined(GRAN_LANES_ISA) || defined(GRAN_LANES_AVX512))
+#define GRAN_KICK_AVX512 1
+#endif
+
 // The iterations of the loop that follows touch distinct particles' values.
 #if defined(__clang__)
 #define GRAN_INDEPENDENT _Pragma("clang loop vectorize(assume_safety)")
@@ -205,11 +213,171 @@ template <int Fields>
     return std::max(std::max(most[0], most[1]), std::max(most[2], most[3]));
 }
 
+#if defined(GRAN_KICK_AVX512)
+// The Verlet passes on groups of 8 particles in AVX-512 registers, on the stride-3
+// arrays as they are: a group's 24 values of an array fill 3 registers, and each value
+// gets its particle's factors, spread over its 3 components by a permutation, so that
+// every operation is the scalar one on the same operands. A sum over a particle's 3
+// components gathers them into one lane each first and adds them in the scalar order.
+// (The masked forms of the intrinsics name every input: GCC 12 warns of the unnamed
+// ones of the plain forms.)
+struct Group {
+    __m512d dtfm, dtirotate;
+    __m512i frozen; // a particle's flag byte per lane
+};
+
+// The particle of each of a group's 24 values, register r by register.
+[[gnu::target("avx512f")]] inline __m512i particle_of(int r) {
+    return r == 0 ? _mm512_set_epi64(2, 2, 1, 1, 1, 0, 0, 0)
+                  : r == 1 ? _mm512_set_epi64(5, 4, 4, 4, 3, 3, 3, 2) : _mm512_set_epi64(7, 7, 7, 6, 6, 6, 5, 5);
+}
+
+// The values of per (one per particle) over register r's 24 / 3 values.
+[[gnu::target("avx512f")]] inline __m512d spread(int r, __m512d per) {
+    return _mm512_mask_permutexvar_pd(_mm512_setzero_pd(), 0xff, particle_of(r), per);
+}
+
+// Component k of each particle of a group, from its 3 registers.
+[[gnu::target("avx512f")]] inline __m512d component(const __m512d v[3], int k) {
+    const __m512i first = k == 0 ? _mm512_set_epi64(0, 0, 15, 12, 9, 6, 3, 0)
+                          : k == 1 ? _mm512_set_epi64(0, 0, 0, 13, 10, 7, 4, 1) : _mm512_set_epi64(0, 0, 0, 14, 11, 8, 5, 2);
+    const __m512i second = k == 0 ? _mm512_set_epi64(13, 10, 5, 4, 3, 2, 1, 0)
+                           : k == 1 ? _mm512_set_epi64(14, 11, 8, 4, 3, 2, 1, 0) : _mm512_set_epi64(15, 12, 9, 4, 3, 2, 1, 0);
+    return _mm512_permutex2var_pd(_mm512_permutex2var_pd(v[0], first, v[1]), second, v[2]);
+}
+
+// The kick factors of particles i to i + 7 (kick_factor(), spin_kick_factor()).
+[[gnu::target("avx512f")]] inline Group group_at(const VerletArrays &a, size_t i) {
+    const __m512d mass = _mm512_loadu_pd(a.mass + i), radius = _mm512_loadu_pd(a.radius + i);
+    const __m128i bytes = _mm_loadl_epi64(reinterpret_cast<const __m128i *>(a.frozen + i));
+    const __m512i frozen = _mm512_maskz_cvtepu8_epi64(0xff, bytes);
+    const __mmask8 free = _mm512_cmpeq_epi64_mask(frozen, _mm512_setzero_si512());
+    const __m512d inertia = _mm512_mul_pd(_mm512_mul_pd(radius, radius), mass);
+    return {_mm512_maskz_div_pd(free, _mm512_set1_pd(a.dtf), mass),
+            _mm512_maskz_div_pd(free, _mm512_set1_pd(a.dtfrotate), inertia), frozen};
+}
+
+// kick_drift_runs on whole groups from begin on; returns the first particle it left.
+template <bool Held>
+[[gnu::target("avx512f")]] size_t kick_drift_groups(const VerletArrays &a, size_t begin, size_t end,
+                                                    const double *held, double trigger, Displacements &moved) {
+    const __m512d dtv = _mm512_set1_pd(a.dtv), far_sq = _mm512_set1_pd(trigger);
+    __m512d lo[3], hi[3];
+    for (int r = 0; r < 3; ++r) {
+        lo[r] = _mm512_set1_pd(HUGE_VAL);
+        hi[r] = _mm512_set1_pd(-HUGE_VAL);
+    }
+    size_t i = begin;
+    for (; i + 8 <= end; i += 8) {
+        const Group group = group_at(a, i);
+        __m512d moved_sq[3];
+        for (int r = 0; r < 3; ++r) {
+            const size_t at = 3 * i + 8 * r;
+            const __m512d vr = _mm512_add_pd(_mm512_loadu_pd(a.v + at),
+                                             _mm512_mul_pd(spread(r, group.dtfm), _mm512_loadu_pd(a.f + at)));
+            const __m512d xr = _mm512_add_pd(_mm512_loadu_pd(a.x + at), _mm512_mul_pd(dtv, vr));
+            const __m512d wr = _mm512_add_pd(_mm512_loadu_pd(a.w + at),
+                                             _mm512_mul_pd(spread(r, group.dtirotate), _mm512_loadu_pd(a.t + at)));
+            _mm512_storeu_pd(a.v + at, vr);
+            _mm512_storeu_pd(a.w + at, wr);
+            _mm512_storeu_pd(a.x + at, xr);
+            if constexpr (Held) {
+                const __m512d d = _mm512_sub_pd(xr, _mm512_loadu_pd(held + at));
+                moved_sq[r] = _mm512_mul_pd(d, d);
+                lo[r] = _mm512_mask_min_pd(lo[r], 0xff, lo[r], d); // lo < d ? lo : d, as the scalar loop
+                hi[r] = _mm512_mask_max_pd(hi[r], 0xff, hi[r], d);
+            }
+        }
+        if constexpr (Held) {
+            const __m512d d2 = _mm512_add_pd(_mm512_add_pd(component(moved_sq, 0), component(moved_sq, 1)),
+                                             component(moved_sq, 2));
+            moved.far += size_t(__builtin_popcount(unsigned(_mm512_cmp_pd_mask(d2, far_sq, _CMP_GT_OQ))));
+        }
+    }
+    if constexpr (Held) {
+        double los[24], his[24];
+        for (int r = 0; r < 3; ++r) {
+            _mm512_storeu_pd(los + 8 * r, lo[r]);
+            _mm512_storeu_pd(his + 8 * r, hi[r]);
+        }
+        for (int e = 0; e < 24; ++e) {
+            moved.lo[e % 3] = std::min(moved.lo[e % 3], los[e]);
+            moved.hi[e % 3] = std::max(moved.hi[e % 3], his[e]);
+        }
+    }
+    return i;
+}
+
+// kick_runs<0> and <1> on whole groups from begin on; returns the first particle it left.
+template <int Fields>
+[[gnu::target("avx512f")]] size_t kick_groups(const VerletArrays &a, const FieldForces *fields, size_t begin,
+                                              size_t end, double limit, size_t &count, double &most) {
+    const double g[3] = {Fields ? fields->g[0] : 0.0, Fields ? fields->g[1] : 0.0, Fields ? fields->g[2] : 0.0};
+    const __m512d gravity[3] = {_mm512_set_pd(g[1], g[0], g[2], g[1], g[0], g[2], g[1], g[0]),
+                                _mm512_set_pd(g[0], g[2], g[1], g[0], g[2], g[1], g[0], g[2]),
+                                _mm512_set_pd(g[2], g[1], g[0], g[2], g[1], g[0], g[2], g[1])};
+    const __m512d zero = _mm512_setzero_pd(), dtv = _mm512_set1_pd(a.dtv), huge = _mm512_set1_pd(HUGE_VAL),
+                  bound = _mm512_set1_pd(limit);
+    __m512d largest = zero;
+    size_t i = begin;
+    for (; i + 8 <= end; i += 8) {
+        const Group group = group_at(a, i);
+        const __m512d mass = _mm512_loadu_pd(a.mass + i), frozen = _mm512_castsi512_pd(group.frozen);
+        __m512d drift_sq[3];
+        for (int r = 0; r < 3; ++r) {
+            const size_t at = 3 * i + 8 * r;
+            const __m512d kick = spread(r, group.dtfm), spin_kick = spread(r, group.dtirotate);
+            __m512d fr = _mm512_loadu_pd(a.f + at), tr = _mm512_loadu_pd(a.t + at);
+            if constexpr (Fields != 0) {
+                // frozen particles report no force and no torque (FieldForces::apply)
+                const __mmask8 held =
+                    _mm512_test_epi64_mask(_mm512_castpd_si512(spread(r, frozen)), _mm512_set1_epi64(0xff));
+                const __m512d total = _mm512_add_pd(fr, _mm512_mul_pd(spread(r, mass), gravity[r]));
+                fr = _mm512_mask_blend_pd(held, total, zero);
+                tr = _mm512_mask_blend_pd(held, tr, zero);
+            }
+            const __m512d vr = _mm512_add_pd(_mm512_loadu_pd(a.v + at), _mm512_mul_pd(kick, fr));
+            const __m512d wr = _mm512_add_pd(_mm512_loadu_pd(a.w + at), _mm512_mul_pd(spin_kick, tr));
+            _mm512_storeu_pd(a.f + at, fr);
+            _mm512_storeu_pd(a.t + at, tr);
+            _mm512_storeu_pd(a.v + at, vr);
+            _mm512_storeu_pd(a.w + at, wr);
+            // next_drift_sq(): (dtv vk)^2 per value, plus vk 0 + wk 0, which is zero
+            // (and leaves the square as it is) unless a value is not finite
+            const __m512d vk = _mm512_add_pd(vr, _mm512_mul_pd(kick, fr));
+            const __m512d wk = _mm512_add_pd(wr, _mm512_mul_pd(spin_kick, tr));
+            const __m512d step = _mm512_mul_pd(dtv, vk);
+            const __m512d poison = _mm512_add_pd(_mm512_mul_pd(vk, zero), _mm512_mul_pd(wk, zero));
+            drift_sq[r] = _mm512_add_pd(_mm512_mul_pd(step, step), poison);
+        }
+        __m512d drift = _mm512_add_pd(_mm512_add_pd(component(drift_sq, 0), component(drift_sq, 1)),
+                                      component(drift_sq, 2));
+        drift = _mm512_mask_blend_pd(_mm512_cmp_pd_mask(drift, drift, _CMP_UNORD_Q), drift, huge);
+        count += size_t(__builtin_popcount(unsigned(__mmask8(~_mm512_cmp_pd_mask(drift, bound, _CMP_LE_OQ)))));
+        largest = _mm512_mask_max_pd(largest, 0xff, largest, drift);
+    }
+    double lanes[8];
+    _mm512_storeu_pd(lanes, largest);
+    most = std::max(most, *std::max_element(lanes, lanes + 8));
+    return i;
+}
+#endif
+
 } // namespace
 
 GRAN_CLONES Displacements kick_drift_lanes(const VerletArrays &a, size_t begin, size_t end, const double *held,
                                            double trigger) {
     const FloatingPointHeld environment;
+#if defined(GRAN_KICK_AVX512)
+    if (__builtin_cpu_supports("avx512f")) {
+        Displacements moved;
+        const size_t rest = held ? kick_drift_groups<true>(a, begin, end, held, trigger, moved)
+                                 : kick_drift_groups<false>(a, begin, end, held, trigger, moved);
+        moved.merge(held ? kick_drift_runs<true>(a, rest, end, held, trigger)
+                         : kick_drift_runs<false>(a, rest, end, held, trigger));
+        return moved;
+    }
+#endif
     return held ? kick_drift_runs<true>(a, begin, end, held, trigger)
                 : kick_drift_runs<false>(a, begin, end, held, trigger);
 }
@@ -217,9 +385,21 @@ GRAN_CLONES Displacements kick_drift_lanes(const VerletArrays &a, size_t begin, 
 GRAN_CLONES double kick_lanes(const VerletArrays &a, const FieldForces *fields, size_t begin, size_t end,
                               double limit, size_t &over) {
     const FloatingPointHeld environment;
+    if (fields && fields->external) return kick_runs<2>(a, fields, begin, end, limit, over);
+#if defined(GRAN_KICK_AVX512)
+    if (__builtin_cpu_supports("avx512f")) {
+        size_t count = 0, tail_count = 0;
+        double most = 0.0;
+        const size_t rest = fields ? kick_groups<1>(a, fields, begin, end, limit, count, most)
+                                   : kick_groups<0>(a, fields, begin, end, limit, count, most);
+        const double tail_most = fields ? kick_runs<1>(a, fields, rest, end, limit, tail_count)
+                                        : kick_runs<0>(a, fields, rest, end, limit, tail_count);
+        over = count + tail_count;
+        return std::max(most, tail_most);
+    }
+#endif
     if (!fields) return kick_runs<0>(a, fields, begin, end, limit, over);
-    if (!fields->external) return kick_runs<1>(a, fields, begin, end, limit, over);
-    return kick_runs<2>(a, fields, begin, end, limit, over);
+    return kick_runs<1>(a, fields, begin, end, limit, over);
 }
 
 } // namespace gran

@@ -27,8 +27,11 @@ enum { NX = 10, NY = 10, NZ = 8, N = NX * NY * NZ, STEPS = 400 };
 
 /* A polydisperse lattice falling on a floor in a box periodic in x and y, with one
  * frozen particle, and either held external forces (variant 0) or limit_damping and a
- * tangential law of its own (variant 1): every branch of the contact law, and both forms
- * of the second kick, are taken. */
+ * tangential law of its own (variant 1): every branch of the contact law is taken. With
+ * the floor, the second kick adds no field. Variant 2 has no floor and no external forces,
+ * so that the second kick adds gravity, and 5 particles fewer on 3 threads, so that each
+ * thread's particles end in a part group of 8 (the AVX-512 Verlet loops take groups of
+ * 8, the scalar loops the rest). */
 static void run(gran_model model, int variant) {
     static double x[3 * N], v[3 * N], w[3 * N], r[N], rho[N], fext[3 * N], text[3 * N];
     const double lo[3] = {0, 0, 0}, hi[3] = {NX, NY, 12}, g[3] = {0.3, 0.1, -9.81};
@@ -57,11 +60,13 @@ static void run(gran_model model, int variant) {
         check(gran_set_tangential(sys, 0.4 * 2e5, 25.0), sys, "tangential");
     }
     check(gran_set_gravity(sys, g), sys, "gravity");
-    check(gran_add_particles(sys, N, x, v, w, r, rho, NULL), sys, "add");
+    const size_t n = variant == 2 ? N - 5 : N;
+    check(gran_add_particles(sys, n, x, v, w, r, rho, NULL), sys, "add");
     check(gran_set_frozen(sys, 7, 1), sys, "frozen");
-    if (!variant) check(gran_set_external(sys, fext, text, N), sys, "external");
+    if (variant == 0) check(gran_set_external(sys, fext, text, N), sys, "external");
     int id = -1;
-    check(gran_add_wall_plane(sys, 2, 0.0, +1, &id), sys, "wall");
+    if (variant == 2) check(gran_set_threads(sys, 3), sys, "threads");
+    else check(gran_add_wall_plane(sys, 2, 0.0, +1, &id), sys, "wall");
     check(gran_step(sys, STEPS), sys, "step");
     size_t size = 0;
     check(gran_save_buffer(sys, NULL, 0, &size), sys, "size");
@@ -79,6 +84,6 @@ int main(void) {
 #endif
     const gran_model models[4] = {GRAN_HOOKE, GRAN_HOOKE_HISTORY, GRAN_HERTZ_HISTORY, GRAN_HERTZIAN};
     for (int m = 0; m < 4; ++m)
-        for (int variant = 0; variant < 2; ++variant) run(models[m], variant);
+        for (int variant = 0; variant < 3; ++variant) run(models[m], variant);
     return 0;
 }
