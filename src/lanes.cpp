@@ -1,5 +1,7 @@
 // The vector-lane loops of lanes.hpp. Each is compiled once per instruction set
-// (target_clones); the dynamic loader picks the best one the CPU has.
+// (target_clones); the dynamic loader picks the best one the CPU has. The Verlet passes
+// also have loops written for AVX-512 (kick_drift_groups, kick_groups), chosen at run
+// time where the CPU has it.
 #include "lanes.hpp"
 
 #include <algorithm>

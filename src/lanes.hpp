@@ -3,7 +3,8 @@
 // when the library loads (lanes.cpp):
 //
 // - contact_lanes() applies the contact law to a batch of touching pairs;
-// - kick_drift_lanes() and kick_lanes() are the two passes of velocity Verlet.
+// - kick_drift_lanes() and kick_lanes() are the two passes of velocity Verlet (with
+//   loops of their own for AVX-512, see lanes.cpp).
 //
 // Each lane does exactly the scalar operations, in IEEE double precision without fused
 // multiply-adds, so that results do not depend on the CPU the library runs on, and
