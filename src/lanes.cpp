@@ -224,7 +224,7 @@ template <int Fields>
 // (The masked forms of the intrinsics name every input: GCC 12 warns of the unnamed
 // ones of the plain forms.)
 struct Group {
-    __m512d dtfm, dtirotate;
+    __m512d mass, dtfm, dtirotate;
     __m512i frozen; // a particle's flag byte per lane
 };
 
@@ -255,7 +255,7 @@ struct Group {
     const __m512i frozen = _mm512_maskz_cvtepu8_epi64(0xff, bytes);
     const __mmask8 free = _mm512_cmpeq_epi64_mask(frozen, _mm512_setzero_si512());
     const __m512d inertia = _mm512_mul_pd(_mm512_mul_pd(radius, radius), mass);
-    return {_mm512_maskz_div_pd(free, _mm512_set1_pd(a.dtf), mass),
+    return {mass, _mm512_maskz_div_pd(free, _mm512_set1_pd(a.dtf), mass),
             _mm512_maskz_div_pd(free, _mm512_set1_pd(a.dtfrotate), inertia), frozen};
 }
 
@@ -324,7 +324,7 @@ template <int Fields>
     size_t i = begin;
     for (; i + 8 <= end; i += 8) {
         const Group group = group_at(a, i);
-        const __m512d mass = _mm512_loadu_pd(a.mass + i), frozen = _mm512_castsi512_pd(group.frozen);
+        const __m512d frozen = _mm512_castsi512_pd(group.frozen);
         __m512d drift_sq[3];
         for (int r = 0; r < 3; ++r) {
             const size_t at = 3 * i + 8 * r;
@@ -334,7 +334,7 @@ template <int Fields>
                 // frozen particles report no force and no torque (FieldForces::apply)
                 const __mmask8 held =
                     _mm512_test_epi64_mask(_mm512_castpd_si512(spread(r, frozen)), _mm512_set1_epi64(0xff));
-                const __m512d total = _mm512_add_pd(fr, _mm512_mul_pd(spread(r, mass), gravity[r]));
+                const __m512d total = _mm512_add_pd(fr, _mm512_mul_pd(spread(r, group.mass), gravity[r]));
                 fr = _mm512_mask_blend_pd(held, total, zero);
                 tr = _mm512_mask_blend_pd(held, tr, zero);
             }
@@ -365,43 +365,54 @@ template <int Fields>
 }
 #endif
 
+// A pass over [begin, end): the AVX-512 groups where the CPU has them, then the scalar
+// loop on the rest.
+template <bool Held>
+[[gnu::always_inline]] inline Displacements kick_drift_all(const VerletArrays &a, size_t begin, size_t end,
+                                                           const double *held, double trigger) {
+#if defined(GRAN_KICK_AVX512)
+    if (__builtin_cpu_supports("avx512f")) {
+        Displacements moved;
+        const size_t rest = kick_drift_groups<Held>(a, begin, end, held, trigger, moved);
+        moved.merge(kick_drift_runs<Held>(a, rest, end, held, trigger));
+        return moved;
+    }
+#endif
+    return kick_drift_runs<Held>(a, begin, end, held, trigger);
+}
+
+template <int Fields>
+[[gnu::always_inline]] inline double kick_all(const VerletArrays &a, const FieldForces *fields, size_t begin,
+                                              size_t end, double limit, size_t &over) {
+#if defined(GRAN_KICK_AVX512)
+    if constexpr (Fields != 2) // (held external forces: the scalar loop)
+        if (__builtin_cpu_supports("avx512f")) {
+            size_t count = 0, tail_count = 0;
+            double most = 0.0;
+            const size_t rest = kick_groups<Fields>(a, fields, begin, end, limit, count, most);
+            const double tail_most = kick_runs<Fields>(a, fields, rest, end, limit, tail_count);
+            over = count + tail_count;
+            return std::max(most, tail_most);
+        }
+#endif
+    return kick_runs<Fields>(a, fields, begin, end, limit, over);
+}
+
 } // namespace
 
 GRAN_CLONES Displacements kick_drift_lanes(const VerletArrays &a, size_t begin, size_t end, const double *held,
                                            double trigger) {
     const FloatingPointHeld environment;
-#if defined(GRAN_KICK_AVX512)
-    if (__builtin_cpu_supports("avx512f")) {
-        Displacements moved;
-        const size_t rest = held ? kick_drift_groups<true>(a, begin, end, held, trigger, moved)
-                                 : kick_drift_groups<false>(a, begin, end, held, trigger, moved);
-        moved.merge(held ? kick_drift_runs<true>(a, rest, end, held, trigger)
-                         : kick_drift_runs<false>(a, rest, end, held, trigger));
-        return moved;
-    }
-#endif
-    return held ? kick_drift_runs<true>(a, begin, end, held, trigger)
-                : kick_drift_runs<false>(a, begin, end, held, trigger);
+    return held ? kick_drift_all<true>(a, begin, end, held, trigger)
+                : kick_drift_all<false>(a, begin, end, held, trigger);
 }
 
 GRAN_CLONES double kick_lanes(const VerletArrays &a, const FieldForces *fields, size_t begin, size_t end,
                               double limit, size_t &over) {
     const FloatingPointHeld environment;
-    if (fields && fields->external) return kick_runs<2>(a, fields, begin, end, limit, over);
-#if defined(GRAN_KICK_AVX512)
-    if (__builtin_cpu_supports("avx512f")) {
-        size_t count = 0, tail_count = 0;
-        double most = 0.0;
-        const size_t rest = fields ? kick_groups<1>(a, fields, begin, end, limit, count, most)
-                                   : kick_groups<0>(a, fields, begin, end, limit, count, most);
-        const double tail_most = fields ? kick_runs<1>(a, fields, rest, end, limit, tail_count)
-                                        : kick_runs<0>(a, fields, rest, end, limit, tail_count);
-        over = count + tail_count;
-        return std::max(most, tail_most);
-    }
-#endif
-    if (!fields) return kick_runs<0>(a, fields, begin, end, limit, over);
-    return kick_runs<1>(a, fields, begin, end, limit, over);
+    if (!fields) return kick_all<0>(a, fields, begin, end, limit, over);
+    if (!fields->external) return kick_all<1>(a, fields, begin, end, limit, over);
+    return kick_all<2>(a, fields, begin, end, limit, over);
 }
 
 } // namespace gran
