@@ -241,6 +241,38 @@ std::vector<uint32_t> NeighborList::cell_order(const Particles &p, const Box &bo
     return Bins(p, g, true).particles;
 }
 
+namespace {
+
+// Keeps the larger of two buffers as spare storage for a later build (its contents
+// are not needed) and frees the other, leaving used empty.
+template <class T> void retire(std::vector<T> &used, std::vector<T> &spare) {
+    if (used.capacity() > spare.capacity()) used.swap(spare);
+    std::vector<T>().swap(used);
+}
+
+// Where one part of the rows goes: its region of the new arrays, then, should the
+// part have grown past it, a buffer of its own.
+struct PartRows {
+    uint32_t *entry = nullptr, *slot = nullptr; // the region; slot null without merge
+    size_t used = 0, room = 0;
+    std::vector<uint32_t> more_entry, more_slot;
+
+    // Room for a row of len entries: where its entries and slots go.
+    std::pair<uint32_t *, uint32_t *> place(size_t len) {
+        if (more_entry.empty() && used + len <= room) {
+            used += len;
+            return {entry + used - len, slot ? slot + used - len : nullptr};
+        }
+        more_entry.resize(more_entry.size() + len);
+        if (slot) more_slot.resize(more_entry.size());
+        return {more_entry.data() + more_entry.size() - len,
+                slot ? more_slot.data() + more_slot.size() - len : nullptr};
+    }
+    size_t size() const { return used + more_entry.size(); }
+};
+
+} // namespace
+
 void NeighborList::release(const Particles &p) {
     // Touching pairs have nonzero history; key it by the pair's ids, lower id first,
     // with the sign that goes with that orientation. (Should this run out of memory
@@ -255,11 +287,11 @@ void NeighborList::release(const Particles &p) {
             carried_.push_back({std::min(a, b), std::max(a, b), {sign * s[0], sign * s[1], sign * s[2]}});
         }
     if (!entry_.empty()) size_hint_ = entry_.size();
-    std::vector<uint32_t>().swap(entry_);
-    std::vector<uint32_t>().swap(slot_);
+    retire(entry_, spare_entry_);
+    retire(slot_, spare_slot_);
+    retire(row_start_, spare_start_);
+    retire(xhold_, spare_xhold_);
     std::vector<HistoryPool>().swap(pools_);
-    std::vector<uint32_t>().swap(row_start_);
-    std::vector<double>().swap(xhold_);
 }
 
 void NeighborList::build(const Particles &p, const Box &box, double skin, bool keep_history,
@@ -277,41 +309,62 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     const Grid g = make_grid(p, box, skin);
     const Bins bins(p, g, false);
 
-    // The rows are searched in contiguous parts, one per thread, then the parts are laid
-    // end to end (a single part is taken as it is, without a copy).
+    // The rows are searched in contiguous parts, one per thread. The new list is written
+    // into the spare arrays, which stay mapped from build to build (in a VM a page fault
+    // costs more than copying the page): each part into a region placed where its rows
+    // were in the last list, with a margin, and the regions are then closed up in place.
     const RowBlocks blocks(n);
-    struct Part {
-        std::vector<uint32_t> entry, slot;
+    struct alignas(64) Part { // on lines of its own, as each thread writes its part at every row
+        PartRows rows;
         std::vector<std::pair<size_t, uint32_t>> vanished; // (block, slot) of pairs no longer listed
         std::vector<size_t> touching;                      // per block, pairs that touch now
     };
     const size_t part_count = std::max<size_t>(1, std::min(threads, blocks.count()));
     std::vector<Part> parts(part_count);
-    std::vector<size_t> part_start(part_count + 1, 0); // first row of each part
-    for (size_t k = 0; k <= part_count; ++k)
-        part_start[k] = blocks.begin(blocks.count() * k / part_count);
-    part_start[part_count] = n;
-    std::vector<uint32_t> start(n + 1, 0);
+    const bool same_rows = row_start_.size() == n + 1;
+    const size_t last_size = same_rows ? entry_.size() : size_hint_;
+    const auto last_offset = [&](size_t row) {
+        return same_rows ? size_t(row_start_[row]) : n ? last_size * row / n : 0;
+    };
+    // The parts hold like shares of the work, as the last list's pairs and one per row
+    // estimate it: rows in a dense region search more candidates.
+    const auto work_before = [&](size_t row) { return double(last_offset(row) + row); };
+    std::vector<size_t> part_start(part_count + 1, n); // first row of each part
+    for (size_t k = 0; k < part_count; ++k)
+        part_start[k] = split_at(n, work_before(n) * double(k) / double(part_count), work_before);
+    const size_t margin = last_size / (8 * part_count) + 64;
+    spare_entry_.resize(last_size + part_count * margin);
+    if (merge) spare_slot_.resize(spare_entry_.size());
+    for (size_t k = 0; k < part_count; ++k) {
+        PartRows &rows = parts[k].rows;
+        const size_t first = last_offset(part_start[k]) + k * margin;
+        rows.entry = spare_entry_.data() + first;
+        rows.slot = merge ? spare_slot_.data() + first : nullptr;
+        rows.room = (k + 1 < part_count ? last_offset(part_start[k + 1]) + (k + 1) * margin : spare_entry_.size()) - first;
+    }
+    std::vector<uint32_t> &start = spare_start_;
+    start.resize(n + 1);
+    start[0] = 0;
     for_chunks(part_count, part_count, [&](size_t, size_t first_part, size_t last_part) {
+        std::vector<uint32_t> row;
         for (size_t k = first_part; k < last_part; ++k) {
             Part &part = parts[k];
-            const size_t rows_here = part_start[k + 1] - part_start[k];
-            part.entry.reserve(size_hint_ * rows_here / std::max<size_t>(n, 1) + 16);
             part.touching.assign(blocks.count(), 0);
             Stencil stencil;
             for (size_t i = part_start[k]; i < part_start[k + 1]; ++i) {
-                const size_t first = part.entry.size();
+                row.clear();
                 part.touching[blocks.of(i)] +=
-                    search_row(p, g, bins, shift_, skin, static_cast<uint32_t>(i), stencil, part.entry);
-                start[i + 1] = static_cast<uint32_t>(part.entry.size() - first);
+                    search_row(p, g, bins, shift_, skin, static_cast<uint32_t>(i), stencil, row);
+                start[i + 1] = static_cast<uint32_t>(row.size());
+                const auto [entry, slot] = part.rows.place(row.size());
+                std::copy(row.begin(), row.end(), entry);
                 if (!merge) continue;
-                part.slot.resize(part.entry.size(), kNoHistory);
                 size_t old = row_start_[i];
-                for (size_t e = first; e < part.entry.size(); ++e) {
-                    const uint32_t j = partner(part.entry[e]);
+                for (size_t e = 0; e < row.size(); ++e) {
+                    const uint32_t j = partner(row[e]);
                     for (; old < row_start_[i + 1] && partner(entry_[old]) < j; ++old)
                         if (slot_[old] != kNoHistory) part.vanished.push_back({blocks.of(i), slot_[old]});
-                    if (old < row_start_[i + 1] && partner(entry_[old]) == j) part.slot[e] = slot_[old++];
+                    slot[e] = old < row_start_[i + 1] && partner(entry_[old]) == j ? slot_[old++] : kNoHistory;
                 }
                 for (; old < row_start_[i + 1]; ++old)
                     if (slot_[old] != kNoHistory) part.vanished.push_back({blocks.of(i), slot_[old]});
@@ -325,24 +378,33 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
             fail(GRAN_ERR_NOMEM, "the neighbor list would exceed 2^32 pairs; use a smaller skin");
         start[i + 1] = static_cast<uint32_t>(total);
     }
-    std::vector<uint32_t> entry, slot;
-    if (part_count == 1) {
-        entry.swap(parts[0].entry);
-        slot.swap(parts[0].slot);
-    } else {
-        entry.resize(start[n]);
-        if (merge) slot.resize(start[n]);
-        for_chunks(part_count, part_count, [&](size_t, size_t first_part, size_t last_part) {
-            for (size_t k = first_part; k < last_part; ++k) {
-                Part &part = parts[k];
-                std::copy(part.entry.begin(), part.entry.end(), entry.begin() + start[part_start[k]]);
-                std::copy(part.slot.begin(), part.slot.end(), slot.begin() + start[part_start[k]]);
-                std::vector<uint32_t>().swap(part.entry);
-                std::vector<uint32_t>().swap(part.slot);
-            }
-        });
+    std::vector<uint32_t> &entry = spare_entry_, &slot = spare_slot_;
+    const bool fitted = std::all_of(parts.begin(), parts.end(), [](const Part &part) { return part.rows.more_entry.empty(); });
+    if (fitted) {
+        // each region moves down (the first stays), never past the next one's start
+        for (size_t k = 1; k < part_count; ++k) {
+            const PartRows &rows = parts[k].rows;
+            std::memmove(entry.data() + start[part_start[k]], rows.entry, rows.used * sizeof(uint32_t));
+            if (merge) std::memmove(slot.data() + start[part_start[k]], rows.slot, rows.used * sizeof(uint32_t));
+        }
+    } else { // the list grew past a margin: lay the parts end to end in new arrays
+        std::vector<uint32_t> joined_entry(total), joined_slot(merge ? total : 0);
+        for (size_t k = 0; k < part_count; ++k) {
+            const PartRows &rows = parts[k].rows;
+            const size_t at = start[part_start[k]];
+            std::copy(rows.entry, rows.entry + rows.used, joined_entry.begin() + at);
+            std::copy(rows.more_entry.begin(), rows.more_entry.end(), joined_entry.begin() + at + rows.used);
+            if (!merge) continue;
+            std::copy(rows.slot, rows.slot + rows.used, joined_slot.begin() + at);
+            std::copy(rows.more_slot.begin(), rows.more_slot.end(), joined_slot.begin() + at + rows.used);
+        }
+        entry.swap(joined_entry);
+        slot.swap(joined_slot);
     }
-    if (keep_history && !merge) slot.assign(entry.size(), kNoHistory);
+    entry.resize(total);
+    if (merge) slot.resize(total);
+    else if (keep_history) slot.assign(total, kNoHistory);
+    else slot.clear();
 
     std::vector<HistoryPool> pools;
     if (keep_history && !merge) {
@@ -368,7 +430,8 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
                 }
         }
     }
-    std::vector<double> xhold(p.x.size());
+    std::vector<double> &xhold = spare_xhold_;
+    xhold.resize(p.x.size());
     for_chunks(threads, n, [&](size_t, size_t begin, size_t end) {
         std::copy(p.x.begin() + 3 * begin, p.x.begin() + 3 * end, xhold.begin() + 3 * begin);
     });

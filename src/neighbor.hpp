@@ -80,8 +80,9 @@ public:
     static constexpr size_t kMaxParticles = size_t(kIndexMask) + 1;
     static constexpr uint32_t kNoShift = 13; // the shift code of (0, 0, 0)
 
-    // Set the history of touching pairs aside, keyed by particle ids, and free the
-    // list. Call before reordering particles; build() calls it too.
+    // Set the history of touching pairs aside, keyed by particle ids, and empty the
+    // list (its storage is kept for the next build). Call before reordering particles;
+    // build() calls it too.
     void release(const Particles &p);
 
     // Rebuild from the current (already wrapped) positions, in a box that passed
@@ -210,6 +211,9 @@ private:
     std::vector<double> xhold_;    // positions at the last build
     std::vector<CarriedHistory> carried_;
     size_t size_hint_ = 0; // the size of the last list, to reserve for the next
+    // Storage for the next build, kept mapped (see build()); the contents do not matter.
+    std::vector<uint32_t> spare_start_, spare_entry_, spare_slot_;
+    std::vector<double> spare_xhold_;
     double shift_[27][3] = {};
 };
 
