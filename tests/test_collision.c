@@ -335,12 +335,75 @@ static void test_hertz_contact_time_scaling(void **state) {
     }
 }
 
+/* ---- many contacts on one sphere ------------------------------------------------------- */
+
+/* A large sphere touched by 4000 small ones on its surface, each by its own overlap,
+   inserted first or amid them: the list row holding its pairs is longer than the pair
+   loop's window of entries, so windows begin inside it, or come after 2000 rows of one
+   entry. Each small sphere's force is the Hookean spring along its normal, and the large
+   one's is minus their sum (dt is so short that nothing moves measurably). */
+static void test_many_contacts_on_one_sphere(void **state) {
+    (void)state;
+    enum { N = 4000 };
+    static const double lo[3] = {-12, -12, -12}, hi[3] = {12, 12, 12};
+    static const int open_axes[3] = {0, 0, 0};
+    const double kn = 1e5, big = 10.0, small = 0.1, golden = M_PI * (3.0 - sqrt(5.0));
+    static double x[3 * (N + 1)], radius[N + 1], density[N + 1], f[3 * (N + 1)], overlap[N + 1];
+    for (int threads = 1; threads <= 2; ++threads)
+        for (int at = 0; at <= N / 2; at += N / 2) { /* the large sphere's index */
+            for (int k = 0, s = 0; k <= N; ++k) {
+                density[k] = 1.0;
+                if (k == at) {
+                    x[3 * k] = x[3 * k + 1] = x[3 * k + 2] = 0.0;
+                    radius[k] = big;
+                    continue;
+                }
+                const double z = 1.0 - 2.0 * (s + 0.5) / N, rho = sqrt(1.0 - z * z), phi = golden * s;
+                overlap[k] = 1e-3 * (1.0 + (s % 7) / 7.0);
+                const double r = big + small - overlap[k];
+                x[3 * k] = r * rho * cos(phi);
+                x[3 * k + 1] = r * rho * sin(phi);
+                x[3 * k + 2] = r * z;
+                radius[k] = small;
+                ++s;
+            }
+            gran_system *sys = make_system(lo, hi, open_axes, 1e-9, GRAN_HOOKE, kn, 0.0, 0.5, 0);
+            if (threads > 1 && gran_set_threads(sys, threads) != GRAN_OK) { /* no OpenMP */
+                gran_destroy(sys);
+                return;
+            }
+            assert_ok(gran_add_particles(sys, N + 1, x, NULL, NULL, radius, density, NULL), sys);
+            assert_ok(gran_step(sys, 1), sys);
+            assert_int_equal(gran_contact_count(sys), N);
+            assert_ok(gran_get_forces(sys, f, N + 1), sys);
+            double worst = 0.0, sum[3] = {0, 0, 0}, scale = 0.0;
+            for (int k = 0; k <= N; ++k) {
+                if (k == at) continue;
+                const double r = norm3(&x[3 * k]);
+                for (int d = 0; d < 3; ++d) {
+                    const double expected = kn * overlap[k] * x[3 * k + d] / r;
+                    worst = fmax(worst, fabs(f[3 * k + d] - expected) / (kn * overlap[k]));
+                    sum[d] += f[3 * k + d];
+                }
+                scale += kn * overlap[k];
+            }
+            double third_law = 0.0;
+            for (int d = 0; d < 3; ++d) third_law = fmax(third_law, fabs(f[3 * at + d] + sum[d]) / scale);
+            print_message("%d thread(s), large sphere at %d: worst relative force error %.2e, "
+                          "its own off by %.2e of the total\n", threads, at, worst, third_law);
+            assert_true(worst < 1e-8);
+            assert_true(third_law < 1e-12);
+            gran_destroy(sys);
+        }
+}
+
 int main(void) {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_hooke_restitution_and_contact_time),
         cmocka_unit_test(test_undamped_energy_conserved),
         cmocka_unit_test(test_oblique_coulomb_and_spin),
         cmocka_unit_test(test_hertz_contact_time_scaling),
+        cmocka_unit_test(test_many_contacts_on_one_sphere),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
