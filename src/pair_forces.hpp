@@ -225,16 +225,14 @@ private:
     size_t n_ = 0, evaluated_ = 0;
 };
 
-// The row of each entry in [first, last), which holds at most kWindow entries, into
-// row_of (one per entry, from first); row is the row of entry first, and row_start the
-// list's (rows up to end).
+// Where rows begin among the entries [first, last), at most kWindow of them: starts[k]
+// counts the rows after row (the row of entry first) that begin at entry first + k.
+// row_start is the list's, with rows up to end.
 constexpr size_t kWindow = 1024;
-inline void rows_of_entries(const uint32_t *row_start, size_t row, size_t end, size_t first, size_t last,
-                            uint32_t *row_of) {
-    std::fill(row_of, row_of + (last - first), 0u);
-    for (size_t r = row + 1; r < end && row_start[r] < last; ++r) ++row_of[row_start[r] - first];
-    uint32_t current = uint32_t(row);
-    for (size_t k = 0; k < last - first; ++k) row_of[k] = current += row_of[k];
+inline void row_starts_in_window(const uint32_t *row_start, size_t row, size_t end, size_t first, size_t last,
+                                 uint32_t *starts) {
+    std::fill(starts, starts + (last - first), 0u);
+    for (size_t r = row + 1; r < end && row_start[r] < last; ++r) ++starts[row_start[r] - first];
 }
 
 // The rows [begin, end): sums forces and torques of touching pairs into f and t (see
@@ -244,9 +242,9 @@ inline void rows_of_entries(const uint32_t *row_start, size_t row, size_t end, s
 // is evaluated alone and recorded in the tracker as well; otherwise the touching pairs
 // go on to the contact law in batches of vector lanes (LaneBatch), in list order.
 //
-// The entries are scanned in windows, knowing each one's row, rather than row by row:
-// rows are short and of uneven length, and the end of each was a branch the CPU
-// mispredicted (the scan took 6% longer). (A scan in vector lanes was measured slower
+// The entries are scanned in windows, where rows begin marked beforehand, rather than
+// row by row: rows are short and of uneven length, and the end of each was a branch the
+// CPU mispredicted (the pair loop took 10% longer). (A scan in vector lanes was measured slower
 // than this loop, whose touching test predicts well.)
 template <gran_model M, bool Track>
 inline size_t block_pairs(const PairArrays &a, const KernelParams kp, size_t begin, size_t end,
@@ -254,14 +252,14 @@ inline size_t block_pairs(const PairArrays &a, const KernelParams kp, size_t beg
     const double *x = a.x, *radius = a.radius, *shift = &a.shift[0][0];
     const uint32_t *entries = a.entries, *row_start = a.row_start, *slots = a.slots;
     LaneBatch<M> batch(a, kp, out);
-    size_t contacts = 0, row = begin;
-    uint32_t row_of[kWindow];
+    size_t contacts = 0, i = begin; // the row of entry e
+    uint32_t starts[kWindow];
     for (size_t first = row_start[begin]; first < row_start[end]; first += kWindow) {
         const size_t last = std::min<size_t>(first + kWindow, row_start[end]);
-        while (row_start[row + 1] <= first) ++row; // past empty rows
-        rows_of_entries(row_start, row, end, first, last, row_of);
+        while (row_start[i + 1] <= first) ++i; // past empty rows
+        row_starts_in_window(row_start, i, end, first, last, starts);
         for (size_t e = first; e < last; ++e) {
-            const size_t i = row_of[e - first];
+            i += starts[e - first];
             const uint32_t j = NeighborList::partner(entries[e]);
             double del[3];
             const double rsq = pair_separation(x, shift, i, entries[e], del);
@@ -277,7 +275,6 @@ inline size_t block_pairs(const PairArrays &a, const KernelParams kp, size_t beg
                 opened_pair<Track>(a, out, i, e);
             }
         }
-        row = row_of[last - first - 1];
     }
     return contacts + batch.finish();
 }
