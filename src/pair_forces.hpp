@@ -242,37 +242,55 @@ inline void row_starts_in_window(const uint32_t *row_start, size_t row, size_t e
 // is evaluated alone and recorded in the tracker as well; otherwise the touching pairs
 // go on to the contact law in batches of vector lanes (LaneBatch), in list order.
 //
-// The entries are scanned in windows, where rows begin marked beforehand, rather than
-// row by row: rows are short and of uneven length, and the end of each was a branch the
-// CPU mispredicted (the pair loop took 10% longer). (A scan in vector lanes was measured slower
-// than this loop, whose touching test predicts well.)
+// Branches that the CPU would mispredict are kept out of the scan. The entries are
+// scanned in windows, where rows begin marked beforehand, rather than row by row: rows
+// are short and of uneven length (the loop over rows took 10% longer). And a window's
+// entries that touch or have history are first gathered without a branch, then taken
+// one by one: in a flow few listed pairs touch (1 in 15 in the chute), and a branch on
+// each pair's test mispredicted at almost every contact (15% longer). (A scan in
+// vector lanes was measured slower: this CPU's gathers cost more than the loads.)
 template <gran_model M, bool Track>
 inline size_t block_pairs(const PairArrays &a, const KernelParams kp, size_t begin, size_t end,
                           const BlockOutput &out) {
     const double *x = a.x, *radius = a.radius, *shift = &a.shift[0][0];
     const uint32_t *entries = a.entries, *row_start = a.row_start, *slots = a.slots;
+    // entry e of row i: del = xi - xj(image), and |del|^2 returned, with Ri + Rj
+    const auto separation = [&](size_t i, size_t e, double del[3], double &radsum) {
+        radsum = radius[i] + radius[NeighborList::partner(entries[e])];
+        return pair_separation(x, shift, i, entries[e], del);
+    };
     LaneBatch<M> batch(a, kp, out);
     size_t contacts = 0, i = begin; // the row of entry e
-    uint32_t starts[kWindow];
+    uint32_t starts[kWindow], found[kWindow], found_row[kWindow];
     for (size_t first = row_start[begin]; first < row_start[end]; first += kWindow) {
         const size_t last = std::min<size_t>(first + kWindow, row_start[end]);
         while (row_start[i + 1] <= first) ++i; // past empty rows
         row_starts_in_window(row_start, i, end, first, last, starts);
+        size_t count = 0;
         for (size_t e = first; e < last; ++e) {
             i += starts[e - first];
+            double del[3], radsum;
+            const double rsq = separation(i, e, del, radsum);
+            found[count] = uint32_t(e);
+            found_row[count] = uint32_t(i);
+            bool taken = rsq < radsum * radsum;
+            if constexpr (M != GRAN_HOOKE) taken |= slots[e] != NeighborList::kNoHistory;
+            count += taken;
+        }
+        for (size_t k = 0; k < count; ++k) {
+            const size_t e = found[k], row = found_row[k];
+            double del[3], radsum;
+            const double rsq = separation(row, e, del, radsum);
             const uint32_t j = NeighborList::partner(entries[e]);
-            double del[3];
-            const double rsq = pair_separation(x, shift, i, entries[e], del);
-            const double radsum = radius[i] + radius[j];
             if (rsq < radsum * radsum) {
                 if constexpr (Track) {
-                    tracked_pair<M>(a, kp, out, i, j, e, del, rsq);
+                    tracked_pair<M>(a, kp, out, row, j, e, del, rsq);
                     ++contacts;
                 } else {
-                    batch.add(i, j, e, del, rsq);
+                    batch.add(row, j, e, del, rsq);
                 }
-            } else if (M != GRAN_HOOKE && slots[e] != NeighborList::kNoHistory) {
-                opened_pair<Track>(a, out, i, e);
+            } else {
+                opened_pair<Track>(a, out, row, e);
             }
         }
     }
