@@ -198,7 +198,14 @@ size_t search_row(const Particles &p, const Grid &g, const Bins &bins, const dou
     }
     const bool frozen_i = p.frozen[i];
     const double radi = radius[i];
-    size_t touching = 0;
+    // Each candidate is written, and the row grows by whether it is kept: a branch on
+    // that mispredicted often (1 candidate in 4 is kept), and the build took 20% longer.
+    size_t touching = 0, candidates = 0;
+    for (size_t c = 0; c < stencil.count; ++c)
+        candidates += bins.start[stencil.around[c] + 1] - bins.start[stencil.around[c]];
+    row.resize(first + candidates);
+    uint32_t *out = row.data();
+    size_t kept = first;
     for (size_t c = 0; c < stencil.count; ++c) {
         const uint32_t code = stencil.code[c];
         const double *sh = shift[code];
@@ -206,7 +213,6 @@ size_t search_row(const Particles &p, const Grid &g, const Bins &bins, const dou
         // a cell lists its particles in storage order, so those after i end it
         for (uint32_t k = bins.start[cell + 1]; k > bins.start[cell] && bins.particles[k - 1] > i; --k) {
             const uint32_t j = bins.particles[k - 1];
-            if (frozen_i && p.frozen[j]) continue;
             const double radsum = radi + radius[j];
             const double cut = radsum + skin;
             double rsq = 0.0;
@@ -214,11 +220,13 @@ size_t search_row(const Particles &p, const Grid &g, const Bins &bins, const dou
                 const double del = xi[a] - (x[3 * j + a] + sh[a]);
                 rsq += del * del;
             }
-            if (!(rsq < cut * cut)) continue;
-            row.push_back(j | (code << 27));
-            touching += rsq < radsum * radsum;
+            const bool listed = !(frozen_i && p.frozen[j]);
+            out[kept] = j | (code << 27);
+            kept += listed & (rsq < cut * cut);
+            touching += listed & (rsq < radsum * radsum);
         }
     }
+    row.resize(kept);
     // Sorted by partner: the order in which forces are summed then does not depend on
     // the grid, and so not on the skin. Rows are short: insertion sort.
     uint32_t *r = row.data() + first;
