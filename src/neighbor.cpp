@@ -276,7 +276,6 @@ struct PartRows {
         return {more_entry.data() + more_entry.size() - len,
                 slot ? more_slot.data() + more_slot.size() - len : nullptr};
     }
-    size_t size() const { return used + more_entry.size(); }
 };
 
 } // namespace

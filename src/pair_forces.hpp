@@ -289,7 +289,7 @@ inline size_t block_pairs(const PairArrays &a, const KernelParams kp, size_t beg
                 } else {
                     batch.add(row, j, e, del, rsq);
                 }
-            } else {
+            } else if (M != GRAN_HOOKE) { // not touching, with history: it has opened
                 opened_pair<Track>(a, out, row, e);
             }
         }
