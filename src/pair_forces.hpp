@@ -226,8 +226,10 @@ private:
 };
 
 // Where rows begin among the entries [first, last), at most kWindow of them: starts[k]
-// counts the rows after row (the row of entry first) that begin at entry first + k.
-// row_start is the list's, with rows up to end.
+// counts the rows after row that begin at entry first + k, where row is the row of
+// entry first - 1, or the first row of the block (rows up to end) for its first entry.
+// Empty rows count where they begin, so the row of entry e is row plus the counts up
+// to e. row_start is the list's.
 constexpr size_t kWindow = 1024;
 inline void row_starts_in_window(const uint32_t *row_start, size_t row, size_t end, size_t first, size_t last,
                                  uint32_t *starts) {
@@ -260,11 +262,10 @@ inline size_t block_pairs(const PairArrays &a, const KernelParams kp, size_t beg
         return pair_separation(x, shift, i, entries[e], del);
     };
     LaneBatch<M> batch(a, kp, out);
-    size_t contacts = 0, i = begin; // the row of entry e
+    size_t contacts = 0, i = begin; // the row of entry e (of entry first - 1 between windows)
     uint32_t starts[kWindow], found[kWindow], found_row[kWindow];
     for (size_t first = row_start[begin]; first < row_start[end]; first += kWindow) {
         const size_t last = std::min<size_t>(first + kWindow, row_start[end]);
-        while (row_start[i + 1] <= first) ++i; // past empty rows
         row_starts_in_window(row_start, i, end, first, last, starts);
         size_t count = 0;
         for (size_t e = first; e < last; ++e) {

@@ -338,26 +338,30 @@ static void test_hertz_contact_time_scaling(void **state) {
 /* ---- many contacts on one sphere ------------------------------------------------------- */
 
 /* A large sphere touched by 4000 small ones on its surface, each by its own overlap,
-   inserted first or amid them: the list row holding its pairs is longer than the pair
-   loop's window of entries, so windows begin inside it, or come after 2000 rows of one
-   entry. Each small sphere's force is the Hookean spring along its normal, and the large
-   one's is minus their sum (dt is so short that nothing moves measurably). */
+   inserted first or amid them, with 1331 lone spheres (no neighbor at all) inserted
+   among the small ones: the list row holding the large sphere's pairs is longer than the
+   pair loop's window of entries, so windows begin inside it, or come after 2000 rows of
+   one entry, with empty rows between them. Each small sphere's force is the Hookean
+   spring along its normal, the lone ones feel none, and the large one's is minus the sum
+   (dt is so short that nothing moves measurably). */
 static void test_many_contacts_on_one_sphere(void **state) {
     (void)state;
-    enum { N = 4000 };
+    enum { N = 4000, LONE = 11 * 11 * 11, TOTAL = N + 1 + LONE };
     static const double lo[3] = {-12, -12, -12}, hi[3] = {12, 12, 12};
     static const int open_axes[3] = {0, 0, 0};
     const double kn = 1e5, big = 10.0, small = 0.1, golden = M_PI * (3.0 - sqrt(5.0));
-    static double x[3 * (N + 1)], radius[N + 1], density[N + 1], f[3 * (N + 1)], overlap[N + 1];
+    static double x[3 * TOTAL], radius[TOTAL], density[TOTAL], f[3 * TOTAL], overlap[TOTAL];
     for (int threads = 1; threads <= 2; ++threads)
-        for (int at = 0; at <= N / 2; at += N / 2) { /* the large sphere's index */
-            for (int k = 0, s = 0; k <= N; ++k) {
-                density[k] = 1.0;
-                if (k == at) {
-                    x[3 * k] = x[3 * k + 1] = x[3 * k + 2] = 0.0;
-                    radius[k] = big;
-                    continue;
+        for (int place = 0; place < 2; ++place) { /* the large sphere first, or amid them */
+            int at = -1, count = 0;
+            for (int s = 0, lone = 0; s < N; ++s) {
+                if (s == (place ? N / 2 : 0)) { /* the large sphere */
+                    at = count++;
+                    x[3 * at] = x[3 * at + 1] = x[3 * at + 2] = 0.0;
+                    radius[at] = big;
+                    overlap[at] = 0.0;
                 }
+                const int k = count++;
                 const double z = 1.0 - 2.0 * (s + 0.5) / N, rho = sqrt(1.0 - z * z), phi = golden * s;
                 overlap[k] = 1e-3 * (1.0 + (s % 7) / 7.0);
                 const double r = big + small - overlap[k];
@@ -365,20 +369,34 @@ static void test_many_contacts_on_one_sphere(void **state) {
                 x[3 * k + 1] = r * rho * sin(phi);
                 x[3 * k + 2] = r * z;
                 radius[k] = small;
-                ++s;
+                if (s % 3 == 0 && lone < LONE) { /* 0.4 apart in a corner, far from the rest */
+                    const int m = count++;
+                    x[3 * m] = 7.0 + 0.4 * (lone % 11);
+                    x[3 * m + 1] = 7.0 + 0.4 * (lone / 11 % 11);
+                    x[3 * m + 2] = 7.0 + 0.4 * (lone / 121);
+                    radius[m] = small;
+                    overlap[m] = -1.0; /* touches nothing */
+                    ++lone;
+                }
             }
+            assert_int_equal(count, TOTAL);
+            for (int k = 0; k < TOTAL; ++k) density[k] = 1.0;
             gran_system *sys = make_system(lo, hi, open_axes, 1e-9, GRAN_HOOKE, kn, 0.0, 0.5, 0);
             if (threads > 1 && gran_set_threads(sys, threads) != GRAN_OK) { /* no OpenMP */
                 gran_destroy(sys);
                 return;
             }
-            assert_ok(gran_add_particles(sys, N + 1, x, NULL, NULL, radius, density, NULL), sys);
+            assert_ok(gran_add_particles(sys, TOTAL, x, NULL, NULL, radius, density, NULL), sys);
             assert_ok(gran_step(sys, 1), sys);
             assert_int_equal(gran_contact_count(sys), N);
-            assert_ok(gran_get_forces(sys, f, N + 1), sys);
+            assert_ok(gran_get_forces(sys, f, TOTAL), sys);
             double worst = 0.0, sum[3] = {0, 0, 0}, scale = 0.0;
-            for (int k = 0; k <= N; ++k) {
+            for (int k = 0; k < TOTAL; ++k) {
                 if (k == at) continue;
+                if (overlap[k] < 0.0) {
+                    for (int d = 0; d < 3; ++d) assert_true(f[3 * k + d] == 0.0);
+                    continue;
+                }
                 const double r = norm3(&x[3 * k]);
                 for (int d = 0; d < 3; ++d) {
                     const double expected = kn * overlap[k] * x[3 * k + d] / r;
