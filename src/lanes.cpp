@@ -337,11 +337,11 @@ template <int Fields>
                 const __m512d total = _mm512_add_pd(fr, _mm512_mul_pd(spread(r, group.mass), gravity[r]));
                 fr = _mm512_mask_blend_pd(held, total, zero);
                 tr = _mm512_mask_blend_pd(held, tr, zero);
+                _mm512_storeu_pd(a.f + at, fr); // without fields, f and t stay as they are
+                _mm512_storeu_pd(a.t + at, tr);
             }
             const __m512d vr = _mm512_add_pd(_mm512_loadu_pd(a.v + at), _mm512_mul_pd(kick, fr));
             const __m512d wr = _mm512_add_pd(_mm512_loadu_pd(a.w + at), _mm512_mul_pd(spin_kick, tr));
-            _mm512_storeu_pd(a.f + at, fr);
-            _mm512_storeu_pd(a.t + at, tr);
             _mm512_storeu_pd(a.v + at, vr);
             _mm512_storeu_pd(a.w + at, wr);
             // next_drift_sq(): (dtv vk)^2 per value, plus vk 0 + wk 0, which is zero
