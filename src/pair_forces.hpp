@@ -302,6 +302,7 @@ inline size_t block_pairs(const PairArrays &a, const KernelParams kp, size_t beg
 struct PairScratch {
     std::vector<std::vector<Spill>> spills; // one per block
     std::vector<size_t> contacts;           // one per block
+    std::vector<size_t> pairs_before[2];    // per phase, the listed pairs of its blocks before each
 };
 
 // Forces and torques of all particles from zero: all rows, in the blocks' fixed order
@@ -317,15 +318,22 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
     scratch.spills.resize(count);
     scratch.contacts.assign(count, 0);
     if (saved || Track) threads = 1;
+    // Each thread takes a phase's blocks of one contiguous range of rows, so that the
+    // particles' lines stay in its core's cache; the ranges hold like numbers of listed
+    // pairs, as dense and dilute regions cost differently. Phase p has blocks 2k + p.
+    // (Ranges split over all blocks could give one thread a block more in each phase.)
+    const auto phase_blocks = [count](size_t phase) { return (count + 1 - phase) / 2; };
     for (size_t phase = 0; phase < 2; ++phase) {
-        // Each thread takes the blocks of one contiguous range of rows, so that the
-        // particles' lines stay in its core's cache; the ranges hold like numbers of
-        // listed pairs, as dense and dilute regions cost differently.
-        const auto pairs_before = [&](size_t b) {
-            return b < count ? size_t(list.row_starts()[blocks.begin(b)]) : list.size();
-        };
-        for_chunks(threads, count, [&](size_t, size_t first, size_t last) {
-          for (size_t b = first + (first % 2 != phase); b < last; b += 2) {
+        std::vector<size_t> &before = scratch.pairs_before[phase];
+        before.assign(phase_blocks(phase) + 1, 0);
+        for (size_t k = 0; k < phase_blocks(phase); ++k) {
+            const size_t b = 2 * k + phase;
+            before[k + 1] = before[k] + list.row_starts()[blocks.end(b)] - list.row_starts()[blocks.begin(b)];
+        }
+    }
+    for_phases(threads, 2, phase_blocks, [&](size_t phase, size_t k) { return scratch.pairs_before[phase][k]; },
+               [&](size_t phase, size_t, size_t first, size_t last) {
+        for (size_t b = 2 * first + phase; b < 2 * last + phase; b += 2) {
             scratch.spills[b].clear();
             const size_t reach = blocks.end(std::min(b + 1, count - 1));
             // Even blocks are the first to write their own particles and the next
@@ -338,9 +346,8 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
             const BlockOutput out{reach, arrays.pools ? &arrays.pools[b] : nullptr, &scratch.spills[b],
                                   saved, tracker, constants};
             scratch.contacts[b] = block_pairs<M, Track>(arrays, kp, blocks.begin(b), blocks.end(b), out);
-          }
-        }, pairs_before);
-    }
+        }
+    });
     size_t contacts = 0;
     for (size_t b = 0; b < count; ++b) {
         contacts += scratch.contacts[b];

@@ -3,6 +3,7 @@
 // sums in a fixed order: results are the same for any thread count.
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <exception>
 
@@ -37,27 +38,44 @@ template <class Weight> size_t split_at(size_t n, double target, const Weight &w
     return lo;
 }
 
-// Call body(t, begin, end) for contiguous chunks of [0, n), one per thread t, or once
-// for all of it on the calling thread when threads <= 1 (no OpenMP team is then started
-// at all). weight(k), the cumulative cost of items [0, k), balances the chunks; without
-// one they hold equal numbers of items.
-template <class Body, class Weight>
-void for_chunks(size_t threads, size_t n, Body &&body, const Weight &weight) {
+// Call body(phase, t, begin, end) for each phase in turn, over contiguous chunks of
+// [0, items(phase)), one per thread t, or for all of each on the calling thread when
+// threads <= 1 (no OpenMP team is then started at all). weight(phase, k), the cumulative
+// cost of the phase's items [0, k), balances the chunks. A phase begins once every thread
+// has done the one before; one team serves all phases, as starting one costs several
+// microseconds. Once a body has thrown, the phases left are not run, and the first
+// exception is rethrown.
+template <class Body, class Items, class Weight>
+void for_phases(size_t threads, size_t phases, const Items &items, const Weight &weight, Body &&body) {
 #ifdef _OPENMP
-    if (threads > 1 && n > 1) {
+    size_t most = 0;
+    for (size_t phase = 0; phase < phases; ++phase) most = std::max(most, size_t(items(phase)));
+    if (threads > 1 && most > 1) {
         std::exception_ptr failure;
-        const double total = static_cast<double>(weight(n));
 #pragma omp parallel num_threads(static_cast<int>(threads))
         {
             const size_t t = static_cast<size_t>(omp_get_thread_num());
             const size_t count = static_cast<size_t>(omp_get_num_threads());
-            const size_t begin = t == 0 ? 0 : split_at(n, total * double(t) / double(count), weight);
-            const size_t end = t + 1 == count ? n : split_at(n, total * double(t + 1) / double(count), weight);
-            try {
-                body(t, begin, end);
-            } catch (...) {
+            for (size_t phase = 0; phase < phases; ++phase) {
+                const size_t n = items(phase);
+                const auto cost = [&](size_t k) { return weight(phase, k); };
+                const double total = static_cast<double>(cost(n));
+                const size_t begin = t == 0 ? 0 : split_at(n, total * double(t) / double(count), cost);
+                const size_t end = t + 1 == count ? n : split_at(n, total * double(t + 1) / double(count), cost);
+                bool failed = false;
+                if (phase > 0) {
 #pragma omp critical(gran_failure)
-                failure = std::current_exception();
+                    failed = bool(failure);
+                }
+                if (!failed) try {
+                        body(phase, t, begin, end);
+                    } catch (...) {
+#pragma omp critical(gran_failure)
+                        if (!failure) failure = std::current_exception();
+                    }
+                if (phase + 1 < phases) {
+#pragma omp barrier
+                }
             }
         }
         if (failure) std::rethrow_exception(failure);
@@ -65,8 +83,17 @@ void for_chunks(size_t threads, size_t n, Body &&body, const Weight &weight) {
     }
 #endif
     (void)threads;
-    (void)weight;
-    body(size_t(0), size_t(0), n);
+    for (size_t phase = 0; phase < phases; ++phase) body(phase, size_t(0), size_t(0), size_t(items(phase)));
+}
+
+// Call body(t, begin, end) for contiguous chunks of [0, n), one per thread t (for_phases()
+// with one phase). weight(k), the cumulative cost of items [0, k), balances the chunks;
+// without one they hold equal numbers of items.
+template <class Body, class Weight>
+void for_chunks(size_t threads, size_t n, Body &&body, const Weight &weight) {
+    for_phases(
+        threads, 1, [n](size_t) { return n; }, [&](size_t, size_t k) { return weight(k); },
+        [&](size_t, size_t t, size_t begin, size_t end) { body(t, begin, end); });
 }
 
 template <class Body> void for_chunks(size_t threads, size_t n, Body &&body) {
