@@ -83,6 +83,7 @@ void for_phases(size_t threads, size_t phases, const Items &items, const Weight 
     }
 #endif
     (void)threads;
+    (void)weight;
     for (size_t phase = 0; phase < phases; ++phase) body(phase, size_t(0), size_t(0), size_t(items(phase)));
 }
 
