@@ -58,36 +58,34 @@ public:
         return all.far > 0 && !(all.spread_sq() <= skin * skin);
     }
 
-    // Second half kick, on up to threads threads, after completing each particle's force
-    // with fields, when given (see FieldForces). In the same pass, checks the next step
-    // as first_unstable() does, and returns what it would.
-    // What final() found of the next step: its first unstable particle (size() if none)
+    // What a check of the next step found: its first unstable particle (size() if none)
     // and the square of the farthest any particle will drift.
     struct Next {
         size_t unstable;
         double drift_sq;
     };
+
+    // Second half kick, on up to threads threads, after completing each particle's force
+    // with fields, when given (see FieldForces). In the same pass, checks the next step
+    // as first_unstable() does, and returns what it found.
     Next final(Particles &p, const FieldForces *fields, double max_drift, size_t threads) const {
-        std::array<size_t, kMaxThreads> unstable;
-        std::array<double, kMaxThreads> farthest{};
-        unstable.fill(p.size());
-        const VerletArrays arrays = arrays_of(p);
-        for_chunks(threads, p.size(), [&, fields](size_t t, size_t begin, size_t end) {
-            size_t over = 0;
-            farthest[t] = kick_lanes(arrays, fields, begin, end, max_drift * max_drift, over);
-            // a search only where the pass found something
-            if (over) unstable[t] = first_unstable(p, max_drift, begin, end);
+        return checked(p, max_drift, threads, [fields](const VerletArrays &a, size_t begin, size_t end,
+                                                       double limit, size_t &over) {
+            return kick_lanes(a, fields, begin, end, limit, over);
         });
-        return {*std::min_element(unstable.begin(), unstable.end()),
-                *std::max_element(farthest.begin(), farthest.end())};
+    }
+
+    // The same check of the next step alone, once the second half kick is done (at the
+    // start of a gran_step call). Reads only, so that a refused step leaves the state
+    // untouched.
+    Next next_step(Particles &p, double max_drift, size_t threads) const {
+        return checked(p, max_drift, threads, next_drift_lanes);
     }
 
     // The first free particle in [begin, end) whose next half kick and drift would move
     // it more than max_drift or give a non-finite velocity or angular velocity; p.size()
     // if none. Reads only, so that a refused step leaves the state untouched.
-    size_t first_unstable(const Particles &p, double max_drift, size_t begin = 0,
-                          size_t end = SIZE_MAX) const {
-        end = std::min(end, p.size());
+    size_t first_unstable(const Particles &p, double max_drift, size_t begin, size_t end) const {
         const double limit = max_drift * max_drift;
         for (size_t i = begin; i < end; ++i)
             if (!p.frozen[i] && !(next_drift_sq(&p.v[3 * i], &p.omega[3 * i], &p.force[3 * i], &p.torque[3 * i],
@@ -97,6 +95,23 @@ public:
     }
 
 private:
+    // pass(arrays, begin, end, limit, over) over chunks of the particles on up to threads
+    // threads, returning the largest next_drift_sq() of its chunk and counting those over
+    // limit; the first unstable particle is searched for only in chunks that have one.
+    template <class Pass> Next checked(Particles &p, double max_drift, size_t threads, const Pass &pass) const {
+        std::array<size_t, kMaxThreads> unstable;
+        std::array<double, kMaxThreads> farthest{};
+        unstable.fill(p.size());
+        const VerletArrays arrays = arrays_of(p);
+        for_chunks(threads, p.size(), [&](size_t t, size_t begin, size_t end) {
+            size_t over = 0;
+            farthest[t] = pass(arrays, begin, end, max_drift * max_drift, over);
+            if (over) unstable[t] = first_unstable(p, max_drift, begin, end);
+        });
+        return {*std::min_element(unstable.begin(), unstable.end()),
+                *std::max_element(farthest.begin(), farthest.end())};
+    }
+
     VerletArrays arrays_of(Particles &p) const {
         return {p.x.data(), p.v.data(), p.omega.data(), p.force.data(), p.torque.data(), p.mass.data(),
                 p.radius.data(), p.frozen.data(), dtv_, dtf_, dtfrotate_};

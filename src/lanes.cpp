@@ -177,10 +177,12 @@ template <bool Held>
     return moved;
 }
 
-// Fields: 0 none, 1 gravity, 2 gravity and external forces.
-template <int Fields>
+// Fields: 0 none, 1 gravity, 2 gravity and external forces. Without Kick, only the check
+// of the next step, on particles whose kick is done (Fields 0): it reads, and writes nothing.
+template <int Fields, bool Kick = true>
 [[gnu::always_inline]] inline double kick_runs(const VerletArrays &a, const FieldForces *fields, size_t begin,
                                                size_t end, double limit, size_t &over) {
+    static_assert(Kick || Fields == 0, "the check alone adds no fields");
     double *__restrict v = a.v, *__restrict w = a.w, *__restrict f = a.f, *__restrict t = a.t;
     const double dtv = a.dtv;
     double most[4] = {0.0, 0.0, 0.0, 0.0};
@@ -197,12 +199,14 @@ template <int Fields>
             if constexpr (Fields != 0) fields->apply<Fields == 2>(i, fi, ti);
             double vi[3], wi[3];
             each_axis([&](int k) {
-                vi[k] = v[3 * i + k] + dtfm[l] * fi[k];
-                wi[k] = w[3 * i + k] + dtirotate[l] * ti[k];
-                f[3 * i + k] = fi[k];
-                t[3 * i + k] = ti[k];
-                v[3 * i + k] = vi[k];
-                w[3 * i + k] = wi[k];
+                vi[k] = Kick ? v[3 * i + k] + dtfm[l] * fi[k] : v[3 * i + k];
+                wi[k] = Kick ? w[3 * i + k] + dtirotate[l] * ti[k] : w[3 * i + k];
+                if constexpr (Kick) {
+                    f[3 * i + k] = fi[k];
+                    t[3 * i + k] = ti[k];
+                    v[3 * i + k] = vi[k];
+                    w[3 * i + k] = wi[k];
+                }
             });
             drift[l] = next_drift_sq(vi, wi, fi, ti, dtfm[l], dtirotate[l], dtv);
             count += !(drift[l] <= limit);
@@ -310,8 +314,9 @@ template <bool Held>
     return i;
 }
 
-// kick_runs<0> and <1> on whole groups from begin on; returns the first particle it left.
-template <int Fields>
+// kick_runs<0> and <1> (with or without the kick) on whole groups from begin on; returns
+// the first particle it left.
+template <int Fields, bool Kick>
 [[gnu::target("avx512f")]] size_t kick_groups(const VerletArrays &a, const FieldForces *fields, size_t begin,
                                               size_t end, double limit, size_t &count, double &most) {
     const double g[3] = {Fields ? fields->g[0] : 0.0, Fields ? fields->g[1] : 0.0, Fields ? fields->g[2] : 0.0};
@@ -340,10 +345,13 @@ template <int Fields>
                 _mm512_storeu_pd(a.f + at, fr); // without fields, f and t stay as they are
                 _mm512_storeu_pd(a.t + at, tr);
             }
-            const __m512d vr = _mm512_add_pd(_mm512_loadu_pd(a.v + at), _mm512_mul_pd(kick, fr));
-            const __m512d wr = _mm512_add_pd(_mm512_loadu_pd(a.w + at), _mm512_mul_pd(spin_kick, tr));
-            _mm512_storeu_pd(a.v + at, vr);
-            _mm512_storeu_pd(a.w + at, wr);
+            __m512d vr = _mm512_loadu_pd(a.v + at), wr = _mm512_loadu_pd(a.w + at);
+            if constexpr (Kick) {
+                vr = _mm512_add_pd(vr, _mm512_mul_pd(kick, fr));
+                wr = _mm512_add_pd(wr, _mm512_mul_pd(spin_kick, tr));
+                _mm512_storeu_pd(a.v + at, vr);
+                _mm512_storeu_pd(a.w + at, wr);
+            }
             // next_drift_sq(): (dtv vk)^2 per value, plus vk 0 + wk 0, which is zero
             // (and leaves the square as it is) unless a value is not finite
             const __m512d vk = _mm512_add_pd(vr, _mm512_mul_pd(kick, fr));
@@ -381,7 +389,7 @@ template <bool Held>
     return kick_drift_runs<Held>(a, begin, end, held, trigger);
 }
 
-template <int Fields>
+template <int Fields, bool Kick = true>
 [[gnu::always_inline]] inline double kick_all(const VerletArrays &a, const FieldForces *fields, size_t begin,
                                               size_t end, double limit, size_t &over) {
 #if defined(GRAN_KICK_AVX512)
@@ -389,13 +397,13 @@ template <int Fields>
         if (__builtin_cpu_supports("avx512f")) {
             size_t count = 0, tail_count = 0;
             double most = 0.0;
-            const size_t rest = kick_groups<Fields>(a, fields, begin, end, limit, count, most);
-            const double tail_most = kick_runs<Fields>(a, fields, rest, end, limit, tail_count);
+            const size_t rest = kick_groups<Fields, Kick>(a, fields, begin, end, limit, count, most);
+            const double tail_most = kick_runs<Fields, Kick>(a, fields, rest, end, limit, tail_count);
             over = count + tail_count;
             return std::max(most, tail_most);
         }
 #endif
-    return kick_runs<Fields>(a, fields, begin, end, limit, over);
+    return kick_runs<Fields, Kick>(a, fields, begin, end, limit, over);
 }
 
 } // namespace
@@ -413,6 +421,11 @@ GRAN_CLONES double kick_lanes(const VerletArrays &a, const FieldForces *fields, 
     if (!fields) return kick_all<0>(a, fields, begin, end, limit, over);
     if (!fields->external) return kick_all<1>(a, fields, begin, end, limit, over);
     return kick_all<2>(a, fields, begin, end, limit, over);
+}
+
+GRAN_CLONES double next_drift_lanes(const VerletArrays &a, size_t begin, size_t end, double limit, size_t &over) {
+    const FloatingPointHeld environment;
+    return kick_all<0, false>(a, nullptr, begin, end, limit, over);
 }
 
 } // namespace gran

@@ -4,7 +4,8 @@
 //
 // - contact_lanes() applies the contact law to a batch of touching pairs;
 // - kick_drift_lanes() and kick_lanes() are the two passes of velocity Verlet (with
-//   loops of their own for AVX-512, see lanes.cpp).
+//   loops of their own for AVX-512, see lanes.cpp), and next_drift_lanes() the second's
+//   check of the next step alone.
 //
 // Each lane does exactly the scalar operations, in IEEE double precision without fused
 // multiply-adds, so that results do not depend on the CPU the library runs on, and
@@ -119,5 +120,10 @@ Displacements kick_drift_lanes(const VerletArrays &a, size_t begin, size_t end, 
 // those over limit in over.
 double kick_lanes(const VerletArrays &a, const FieldForces *fields, size_t begin, size_t end, double limit,
                   size_t &over);
+
+// The same check of the next step as kick_lanes() makes, alone, for particles [begin, end)
+// whose second half kick is done: returns their largest next_drift_sq(), and counts those
+// over limit in over. Reads only.
+double next_drift_lanes(const VerletArrays &a, size_t begin, size_t end, double limit, size_t &over);
 
 } // namespace gran

@@ -334,7 +334,7 @@ void System::add_forces(const double *f, const double *torque) {
     });
 }
 
-void System::check_stable() const { report_unstable(verlet_.first_unstable(p_, 0.5 * skin_)); }
+void System::check_stable() { report_unstable(verlet_.next_step(p_, 0.5 * skin_, threads_).unstable); }
 
 void System::report_nonfinite() const {
     for (size_t k = 0; k < 3 * p_.size(); ++k)
@@ -416,8 +416,13 @@ void System::step(int64_t nsteps) {
             p.other_seconds += (seconds_now() - started) - (p.pair_seconds + p.neighbor_seconds + p.integrate_seconds - named);
         }
     } timed{profile_};
-    if (needs_setup_) setup();
-    else check_stable();
+    if (needs_setup_) {
+        setup();
+    } else {
+        const double started = seconds_now();
+        check_stable();
+        profile_.integrate_seconds += seconds_now() - started;
+    }
     progress_clock_ = seconds_now();
     progress_step_ = step_;
     // A bound on how far any particle has moved since the last build, unknown at the

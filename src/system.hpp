@@ -146,7 +146,7 @@ private:
     void apply_pending_history();
     void clear_wall_history(size_t wall);
     // Throws GRAN_ERR_UNSTABLE unless the next step is safe to take.
-    void check_stable() const;
+    void check_stable();
     // Throws GRAN_ERR_UNSTABLE for particle i (none when i == size()), naming a
     // non-finite value first if there is one.
     void report_unstable(size_t i) const;
