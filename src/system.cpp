@@ -261,6 +261,7 @@ void System::rebuild_neighbors(bool reorder) {
         p_.permute(order);
     }
     neighbors_.build(p_, box_, skin_, law_.has_history(), threads_);
+    drift_bound_ = 0.0;
 }
 
 template <bool Track>
@@ -334,7 +335,11 @@ void System::add_forces(const double *f, const double *torque) {
     });
 }
 
-void System::check_stable() { report_unstable(verlet_.next_step(p_, 0.5 * skin_, threads_).unstable); }
+VelocityVerlet::Next System::check_stable() {
+    const VelocityVerlet::Next next = verlet_.next_step(p_, 0.5 * skin_, threads_);
+    report_unstable(next.unstable);
+    return next;
+}
 
 void System::report_nonfinite() const {
     for (size_t k = 0; k < 3 * p_.size(); ++k)
@@ -354,7 +359,7 @@ void System::report_unstable(size_t i) const {
              std::to_string(step_) + "); use a smaller timestep or a larger skin");
 }
 
-void System::setup() {
+VelocityVerlet::Next System::setup() {
     // As LAMMPS's setup: a fresh list, and forces without advancing shear history.
     // If the first step is then refused, forces, history and records are put back,
     // so that the failed call leaves the particles and their contacts as they were.
@@ -376,12 +381,13 @@ void System::setup() {
     Tracker tracked;
     if (tracking_) tracked = tracker_;
     std::vector<SavedHistory> saved;
+    VelocityVerlet::Next next;
     try {
         apply_pending_history();
         if (const int verdict = compute_forces(false, &saved, time_, false))
             fail(GRAN_ERR_CALLBACK, "the post-force callback returned " + std::to_string(verdict) +
                                         " in the setup evaluation; no step was taken");
-        check_stable();
+        next = check_stable();
     } catch (...) {
         put_back(p_.force, force);
         put_back(p_.torque, torque);
@@ -396,6 +402,7 @@ void System::setup() {
     pending_history_.clear();
     if (tracking_) ledger_.evaluated(p_, box_, gravity_, tracker_, true, dt_);
     needs_setup_ = false;
+    return next;
 }
 
 void System::step(int64_t nsteps) {
@@ -416,27 +423,26 @@ void System::step(int64_t nsteps) {
             p.other_seconds += (seconds_now() - started) - (p.pair_seconds + p.neighbor_seconds + p.integrate_seconds - named);
         }
     } timed{profile_};
+    // what the check of the coming step foresaw of it: first the call's own check, then
+    // each second kick's
+    VelocityVerlet::Next next;
     if (needs_setup_) {
-        setup();
+        next = setup();
     } else {
         const double started = seconds_now();
-        check_stable();
+        next = check_stable();
         profile_.integrate_seconds += seconds_now() - started;
     }
     progress_clock_ = seconds_now();
     progress_step_ = step_;
-    // A bound on how far any particle has moved since the last build, unknown at the
-    // start of a call, and what the last second kick foresaw of the next step.
-    double drift_bound = HUGE_VAL;
-    VelocityVerlet::Next next = {p_.size(), HUGE_VAL};
     for (int64_t s = 0; s < nsteps; ++s) {
         if (tracking_) ledger_.half_kick(p_, verlet_, tracker_, dt_);
         double started = seconds_now();
         // This step's drift adds at most the farthest the last kick foresaw: while the
         // bound stays well under skin/2, the positions need no comparison with the held
         // ones.
-        drift_bound += std::sqrt(next.drift_sq);
-        const bool check = !(drift_bound < 0.45 * skin_);
+        drift_bound_ += std::sqrt(next.drift_sq);
+        const bool check = !(drift_bound_ < 0.45 * skin_);
         const bool moved_far = verlet_.initial(p_, neighbors_.held_positions(p_), check, skin_, threads_);
         profile_.integrate_seconds += seconds_now() - started;
         // Reordering on a fixed schedule, not at rebuilds, keeps the order of summation
@@ -446,10 +452,7 @@ void System::step(int64_t nsteps) {
         const bool deferred = fields_in_kick();
         int verdict = 0;
         try {
-            if (reorder || moved_far) {
-                rebuild_neighbors(reorder);
-                drift_bound = 0.0;
-            }
+            if (reorder || moved_far) rebuild_neighbors(reorder);
             verdict = compute_forces(true, nullptr, time_ + dt_, deferred);
         } catch (const std::bad_alloc &) {
             // mid-step: the next call starts again from a setup evaluation

@@ -141,12 +141,14 @@ private:
     bool fields_in_kick() const { return walls_.empty() && !callback_ && !tracking_; }
     template <bool Track> void pair_dispatch(const KernelParams &kp, std::vector<SavedHistory> *saved);
     // The setup evaluation with which a gran_step call begins after a change of
-    // state; if it fails, everything it changed is put back.
-    void setup();
+    // state; if it fails, everything it changed is put back. Returns what check_stable()
+    // found of the first step.
+    VelocityVerlet::Next setup();
     void apply_pending_history();
     void clear_wall_history(size_t wall);
-    // Throws GRAN_ERR_UNSTABLE unless the next step is safe to take.
-    void check_stable();
+    // Throws GRAN_ERR_UNSTABLE unless the next step is safe to take; returns what the
+    // check found of it.
+    VelocityVerlet::Next check_stable();
     // Throws GRAN_ERR_UNSTABLE for particle i (none when i == size()), naming a
     // non-finite value first if there is one.
     void report_unstable(size_t i) const;
@@ -161,6 +163,10 @@ private:
     ContactLaw law_;
     NeighborList neighbors_;
     VelocityVerlet verlet_;
+    // A bound on how far any particle has moved since the last build (infinite while
+    // unknown). It holds across gran_step calls: between them, positions change only by
+    // calls that require a setup, whose build resets it.
+    double drift_bound_ = HUGE_VAL;
     size_t threads_ = 1;
     gran_profile profile_ = gran_profile();
     PairScratch pair_scratch_;

@@ -74,9 +74,13 @@ static void run_config(const config *c) {
     assert_true(contacts > 0.3); /* dense: most particles interact */
     for (int threads = 2; threads <= MAX_THREADS; ++threads) {
         gran_system *sys = build(c, threads);
-        /* in calls of uneven length, which must not matter either */
-        assert_ok(gran_step(sys, steps / 3), sys);
-        assert_ok(gran_step(sys, steps - steps / 3), sys);
+        /* in calls of other lengths, many of a single step, which must not matter
+           either (each call checks its first step, and its drift bound carries over) */
+        for (int done = 0, len = 1; done < steps; len = len % 9 + 1) {
+            const int n = steps - done < len ? steps - done : len;
+            assert_ok(gran_step(sys, n), sys);
+            done += n;
+        }
         size_t size;
         unsigned char *got = checkpoint(sys, &size);
         assert_systems_identical(sys, reference);
