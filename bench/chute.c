@@ -257,8 +257,10 @@ typedef struct {
    forms again), then TIMED_STEPS in blocks of 100, the fastest of which is the figure
    least disturbed by other load on a shared machine. With memory, the peak resident
    memory of the timed steps is measured too (the first run only: later systems reuse
-   the freed memory of earlier ones). With tracking, contact tracking is on. */
-static timing timed_run(const state *s, gran_model model, int threads, int tracking, int memory) {
+   the freed memory of earlier ones). With tracking, contact tracking is on. Each
+   gran_step call takes per_call steps (a divisor of 100): a code coupled to another
+   solver takes one at a time. */
+static timing timed_run(const state *s, gran_model model, int threads, int tracking, int memory, int per_call) {
     const double baseline = proc_status_bytes("VmRSS:");
     gran_system *sys = make_chute(s, 26.0, 1e-4, 50.0, model);
     const double n = (double)s->n;
@@ -271,7 +273,7 @@ static timing timed_run(const state *s, gran_model model, int threads, int track
     double elapsed = 0.0;
     for (int block = 0; block < TIMED_STEPS / 100; ++block) {
         const double t0 = now();
-        check(gran_step(sys, 100), sys, "timed run");
+        for (int call = 0; call < 100 / per_call; ++call) check(gran_step(sys, per_call), sys, "timed run");
         const double dt = now() - t0;
         elapsed += dt;
         if (dt < t.fastest) t.fastest = dt;
@@ -312,19 +314,22 @@ int main(void) {
     printf("chute flow, %zu particles, %d steps timed, %s\n", s.n, TIMED_STEPS, cpu);
     printf("  %-20s %7s %12s %14s %14s %11s %12s\n", "pair style", "threads", "ns/p-step",
            "fastest block", "neighbor time", "contacts/p", "neighbors/p");
-    const timing hooke1 = timed_run(&s, GRAN_HOOKE_HISTORY, 1, 0, 1);
+    const timing hooke1 = timed_run(&s, GRAN_HOOKE_HISTORY, 1, 0, 1, 100);
     print_run("gran/hooke/history", 1, &hooke1);
-    const timing hooke2 = timed_run(&s, GRAN_HOOKE_HISTORY, 2, 0, 0);
+    const timing hooke2 = timed_run(&s, GRAN_HOOKE_HISTORY, 2, 0, 0, 100);
     print_run("gran/hooke/history", 2, &hooke2);
-    const timing hertz1 = timed_run(&s, GRAN_HERTZ_HISTORY, 1, 0, 0);
+    const timing hertz1 = timed_run(&s, GRAN_HERTZ_HISTORY, 1, 0, 0, 100);
     print_run("gran/hertz/history", 1, &hertz1);
-    const timing hertz2 = timed_run(&s, GRAN_HERTZ_HISTORY, 2, 0, 0);
+    const timing hertz2 = timed_run(&s, GRAN_HERTZ_HISTORY, 2, 0, 0, 100);
     print_run("gran/hertz/history", 2, &hertz2);
-    const timing tracked = timed_run(&s, GRAN_HOOKE_HISTORY, 1, 1, 0);
+    const timing tracked = timed_run(&s, GRAN_HOOKE_HISTORY, 1, 1, 0, 100);
     print_run("  with tracking", 1, &tracked);
+    const timing single = timed_run(&s, GRAN_HOOKE_HISTORY, 1, 0, 0, 1);
+    print_run("  one step per call", 1, &single);
     printf("  2 threads over 1 (fastest blocks): hooke %.2f x, hertz %.2f x; hertz over hooke %.2f\n",
            hooke1.fastest / hooke2.fastest, hertz1.fastest / hertz2.fastest, hertz1.fastest / hooke1.fastest);
-    printf("  contact tracking costs %.2f x (fastest blocks)\n", tracked.fastest / hooke1.fastest);
+    printf("  contact tracking costs %.2f x (fastest blocks); one step per gran_step call %.2f x\n",
+           tracked.fastest / hooke1.fastest, single.fastest / hooke1.fastest);
     printf("  gran/hooke/history on 1 thread, ns per particle-step (gran_get_profile): pair %.1f, "
            "neighbor %.1f, integrate %.1f, other %.1f\n",
            hooke1.parts[0], hooke1.parts[1], hooke1.parts[2], hooke1.parts[3]);
