@@ -40,12 +40,16 @@ void need_nonnegative(double value, const std::string &name) {
     if (value < 0.0) fail(GRAN_ERR_INVALID, name + " = " + num(value) + " must be >= 0");
 }
 
+// (an element is named only once it fails: the name took longer to build than the test,
+// and bulk calls such as gran_set_external() come every step in a coupled code)
 void need_all_finite(const double *a, size_t count, const char *name) {
-    for (size_t k = 0; k < count; ++k) need_finite(a[k], element(name, k));
+    for (size_t k = 0; k < count; ++k)
+        if (!std::isfinite(a[k])) need_finite(a[k], element(name, k));
 }
 
 void need_all_positive(const double *a, size_t count, const char *name) {
-    for (size_t k = 0; k < count; ++k) need_positive(a[k], element(name, k));
+    for (size_t k = 0; k < count; ++k)
+        if (!(a[k] > 0.0 && std::isfinite(a[k]))) need_positive(a[k], element(name, k));
 }
 
 void need_exact_count(const gran_system *sys, size_t n) {

@@ -601,16 +601,16 @@ void System::set_wall_shear(int id, int axis, double velocity) {
 // ---- external forces, callback -------------------------------------------------------
 
 void System::set_external(const double *f, const double *torque) {
-    const size_t n = p_.size();
-    std::vector<double> held(6 * n, 0.0);
-    std::vector<double> by_id(6 * n, 0.0);
-    for (size_t k = 0; k < n; ++k)
+    // into the held array itself once it exists (only its allocation can fail): a coupled
+    // code sets it every step, and a fresh array faults in page by page
+    if (p_.external.size() != 6 * p_.size()) std::vector<double>(6 * p_.size()).swap(p_.external);
+    double *held = p_.external.data();
+    p_.in_id_order([&](size_t k, size_t i) {
         for (int d = 0; d < 3; ++d) {
-            by_id[6 * k + d] = f ? f[3 * k + d] : 0.0;
-            by_id[6 * k + 3 + d] = torque ? torque[3 * k + d] : 0.0;
+            held[6 * i + d] = f ? f[3 * k + d] : 0.0;
+            held[6 * i + 3 + d] = torque ? torque[3 * k + d] : 0.0;
         }
-    p_.external.swap(held);
-    p_.scatter(p_.external, 6, by_id.data());
+    });
     needs_setup_ = true;
 }
 
