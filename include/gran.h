@@ -1113,6 +1113,10 @@ GRAN_API gran_status gran_set_frozen_type(gran_system *sys, int32_t type, int fr
 /**
  * @brief Hold a force and torque on every particle, added at every force evaluation until
  *        changed or cleared. All-or-nothing. Frozen particles ignore theirs.
+ *
+ * The next gran_step() then starts with a force evaluation, so that its first half kick
+ * takes the new forces; it keeps the neighbor list, so a coupled code may change the
+ * forces before every step at the cost of about one more evaluation per step.
  * @param[in,out] sys    The system.
  * @param[in]      f      3n forces in ascending id order, or NULL for zero.
  * @param[in]      torque 3n torques in ascending id order, or NULL for zero.

@@ -213,7 +213,13 @@ template <class A> void transfer(A &a, System &s) {
     a(wall_contacts, "wall contact count");
     s.contacts_ = static_cast<size_t>(contacts);
     s.wall_contacts_ = static_cast<size_t>(wall_contacts);
-    a(s.needs_setup_, "setup flag");
+    // 0: none due; 1: a setup on a fresh list; 2: a setup evaluation alone (held
+    // external forces changed)
+    uint8_t setup = s.needs_setup_ ? 1 : s.fields_changed_ ? 2 : 0;
+    a(setup, "setup flag");
+    if (setup > 2) fail(GRAN_ERR_FORMAT, "the checkpoint is corrupt: its setup flag is not 0, 1 or 2");
+    s.needs_setup_ = setup == 1;
+    s.fields_changed_ = setup == 2;
     transfer(a, s.p_);
     uint64_t walls = s.walls_.size();
     a(walls, "walls");

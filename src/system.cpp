@@ -359,23 +359,37 @@ void System::report_unstable(size_t i) const {
              std::to_string(step_) + "); use a smaller timestep or a larger skin");
 }
 
-VelocityVerlet::Next System::setup() {
+VelocityVerlet::Next System::setup(bool rebuild) {
     // As LAMMPS's setup: a fresh list, and forces without advancing shear history.
     // If the first step is then refused, forces, history and records are put back,
     // so that the failed call leaves the particles and their contacts as they were.
     verlet_.prepare(dt_);
-    rebuild_neighbors(true);
+    if (rebuild) rebuild_neighbors(true);
     // (all +0.0, as before a system's first step, need no copy)
-    const auto copy_unless_zero = [](const std::vector<double> &v) {
+    const auto copy_unless_zero = [](const std::vector<double> &v, std::vector<double> &copy) {
         const bool zero = std::all_of(v.begin(), v.end(), [](double x) { return x == 0.0 && !std::signbit(x); });
-        return zero ? std::vector<double>() : v;
+        if (zero) copy.clear();
+        else copy.assign(v.begin(), v.end());
     };
     const auto put_back = [](std::vector<double> &v, std::vector<double> &copy) {
         if (copy.empty()) std::fill(v.begin(), v.end(), 0.0);
         else v.swap(copy);
     };
-    std::vector<double> force = copy_unless_zero(p_.force), torque = copy_unless_zero(p_.torque);
-    std::vector<double> wall_shear = copy_unless_zero(p_.wall_shear);
+    // The copies of forces and torques stay allocated while external forces are held: a
+    // coupled code changes them, and so sets up, every step, and fresh arrays fault in
+    // page by page (in this VM the copies took longer than the evaluation).
+    struct Kept {
+        System &s;
+        ~Kept() {
+            if (!s.p_.external.empty()) return;
+            std::vector<double>().swap(s.setup_force_);
+            std::vector<double>().swap(s.setup_torque_);
+        }
+    } kept{*this};
+    std::vector<double> &force = setup_force_, &torque = setup_torque_, wall_shear;
+    copy_unless_zero(p_.force, force);
+    copy_unless_zero(p_.torque, torque);
+    copy_unless_zero(p_.wall_shear, wall_shear);
     std::vector<Wall> walls(walls_);
     const size_t contacts = contacts_, wall_contacts = wall_contacts_;
     Tracker tracked;
@@ -401,7 +415,7 @@ VelocityVerlet::Next System::setup() {
     }
     pending_history_.clear();
     if (tracking_) ledger_.evaluated(p_, box_, gravity_, tracker_, true, dt_);
-    needs_setup_ = false;
+    needs_setup_ = fields_changed_ = false;
     return next;
 }
 
@@ -426,8 +440,8 @@ void System::step(int64_t nsteps) {
     // what the check of the coming step foresaw of it: first the call's own check, then
     // each second kick's
     VelocityVerlet::Next next;
-    if (needs_setup_) {
-        next = setup();
+    if (needs_setup_ || fields_changed_) {
+        next = setup(needs_setup_);
     } else {
         const double started = seconds_now();
         next = check_stable();
@@ -611,12 +625,12 @@ void System::set_external(const double *f, const double *torque) {
             held[6 * i + 3 + d] = torque ? torque[3 * k + d] : 0.0;
         }
     });
-    needs_setup_ = true;
+    fields_changed_ = true;
 }
 
 void System::clear_external() {
     std::vector<double>().swap(p_.external);
-    needs_setup_ = true;
+    fields_changed_ = true;
 }
 
 void System::set_post_force_callback(std::function<int()> callback) {

@@ -141,9 +141,9 @@ private:
     bool fields_in_kick() const { return walls_.empty() && !callback_ && !tracking_; }
     template <bool Track> void pair_dispatch(const KernelParams &kp, std::vector<SavedHistory> *saved);
     // The setup evaluation with which a gran_step call begins after a change of
-    // state; if it fails, everything it changed is put back. Returns what check_stable()
-    // found of the first step.
-    VelocityVerlet::Next setup();
+    // state, on a fresh list in cell order when rebuild; if it fails, everything it
+    // changed is put back. Returns what check_stable() found of the first step.
+    VelocityVerlet::Next setup(bool rebuild);
     void apply_pending_history();
     void clear_wall_history(size_t wall);
     // Throws GRAN_ERR_UNSTABLE unless the next step is safe to take; returns what the
@@ -207,6 +207,11 @@ private:
     std::vector<PendingHistory> pending_history_;
     // Set by every change of state: the next step starts with a setup evaluation.
     bool needs_setup_ = true;
+    // Held external forces changed since the last evaluation, and nothing else did: the
+    // next gran_step call starts with a setup evaluation on the list as it is (a coupled
+    // code changes them every step, and a fresh list costs ten steps).
+    bool fields_changed_ = false;
+    std::vector<double> setup_force_, setup_torque_; // the setup's copies (see setup())
 };
 
 } // namespace gran

@@ -572,6 +572,17 @@ static void change_law(gran_system *sys) {
     assert_ok(gran_set_pair_style(sys, GRAN_HERTZ_HISTORY, 1e4, 40, 0.4, 1), sys);
 }
 
+/* Only held forces: the next step starts with a setup evaluation on the list as it is
+ * (not on a fresh list in a new storage order), which the checkpoint must carry. */
+static void set_drag(gran_system *sys) {
+    const size_t n = gran_count(sys);
+    double *f = malloc(3 * n * sizeof(double));
+    assert_non_null(f);
+    for (size_t k = 0; k < 3 * n; ++k) f[k] = 1e-3 * (double)((int)(k % 7) - 3);
+    assert_ok(gran_set_external(sys, f, NULL, n), sys);
+    free(f);
+}
+
 static void freeze_and_clear(gran_system *sys) {
     assert_ok(gran_set_frozen(sys, 20, 1), sys);
     assert_ok(gran_set_frozen(sys, 0, 0), sys);
@@ -1202,6 +1213,7 @@ static change_case changes[] = {
     {"save after gran_track_contacts off", stop_tracking},
     {"save after gran_set_pair_style", change_law},
     {"save after gran_set_frozen, clear_external", freeze_and_clear},
+    {"save after gran_set_external", set_drag},
 };
 
 int main(int argc, char **argv) {

@@ -998,6 +998,53 @@ static void test_external_like_gravity(void **state) {
     gran_destroy(ext);
 }
 
+/* A coupled code changes the held forces before every step of its own: each step's first
+ * half kick must already take the new force, so that velocity Verlet advances each free
+ * particle by v += dt F_k / m and x += dt (v + dt F_k / 2m) with that step's force F_k
+ * (up to rounding, 1e-12 relative). A change of held forces alone needs a new evaluation
+ * but no new neighbor list: builds come as the particles move (a few), not with each call. */
+static void test_external_changed_every_step(void **state) {
+    (void)state;
+    const int steps = 200;
+    const double dt = 1e-3;
+    gran_system *sys = free_particles(NULL);
+    double mass[NFREE], f[3 * NFREE], x[3 * NFREE], v[3 * NFREE];
+    assert_ok(gran_get_masses(sys, mass, NFREE), sys);
+    assert_ok(gran_get_positions(sys, x, NFREE), sys);
+    assert_ok(gran_get_velocities(sys, v, NFREE), sys);
+    assert_ok(gran_step(sys, 1), sys); /* the system's first setup, with its list */
+    assert_ok(gran_get_positions(sys, x, NFREE), sys);
+    assert_ok(gran_get_velocities(sys, v, NFREE), sys);
+    gran_profile before, after;
+    assert_ok(gran_get_profile(sys, &before), sys);
+    for (int k = 0; k < steps; ++k) {
+        for (size_t i = 0; i < NFREE; ++i) {
+            const double a[3] = {sin(0.1 * k + (double)i), -cos(0.07 * k), 0.5 - 0.01 * k};
+            for (int d = 0; d < 3; ++d) {
+                const size_t c = 3 * i + d;
+                f[c] = mass[i] * a[d];
+                x[c] += dt * (v[c] + 0.5 * dt * f[c] / mass[i]);
+                v[c] += dt * f[c] / mass[i];
+            }
+        }
+        assert_ok(gran_set_external(sys, f, NULL, NFREE), sys);
+        assert_ok(gran_step(sys, 1), sys);
+    }
+    assert_ok(gran_get_profile(sys, &after), sys);
+    double got_x[3 * NFREE], got_v[3 * NFREE], worst = 0.0;
+    assert_ok(gran_get_positions(sys, got_x, NFREE), sys);
+    assert_ok(gran_get_velocities(sys, got_v, NFREE), sys);
+    for (size_t c = 0; c < 3 * NFREE; ++c) {
+        worst = fmax(worst, fabs(got_v[c] - v[c]) / fmax(fabs(v[c]), 1.0));
+        worst = fmax(worst, fabs(got_x[c] - x[c]) / fmax(fabs(x[c]), 1.0));
+    }
+    print_message("held forces changed before each of %d steps: worst relative error %.3g, %lld "
+                  "builds\n", steps, worst, (long long)(after.neighbor_builds - before.neighbor_builds));
+    assert_true(worst <= 1e-12);
+    assert_true(after.neighbor_builds - before.neighbor_builds < steps / 20);
+    gran_destroy(sys);
+}
+
 /* Bad external forces: status, message, unchanged particles, and unchanged held forces
  * (the system still steps bit for bit as its twin that never saw the bad calls). */
 static void test_external_bad_input(void **state) {
@@ -1361,6 +1408,7 @@ int main(void) {
         cmocka_unit_test(test_stress_bad_input),
         cmocka_unit_test(test_stress_against_lammps),
         cmocka_unit_test(test_external_like_gravity),
+        cmocka_unit_test(test_external_changed_every_step),
         cmocka_unit_test(test_external_bad_input),
         cmocka_unit_test(test_callback_calls_and_view),
         cmocka_unit_test(test_callback_add_forces_like_external),
