@@ -218,8 +218,10 @@ template <class A> void transfer(A &a, System &s) {
     uint8_t setup = s.needs_setup_ ? 1 : s.fields_changed_ ? 2 : 0;
     a(setup, "setup flag");
     if (setup > 2) fail(GRAN_ERR_FORMAT, "the checkpoint is corrupt: its setup flag is not 0, 1 or 2");
-    s.needs_setup_ = setup == 1;
-    s.fields_changed_ = setup == 2;
+    if (!std::is_same<A, Writer>::value) {
+        s.needs_setup_ = setup == 1;
+        s.fields_changed_ = setup == 2;
+    }
     transfer(a, s.p_);
     uint64_t walls = s.walls_.size();
     a(walls, "walls");

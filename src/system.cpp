@@ -807,6 +807,8 @@ void System::validate_restored() {
             corrupt("a wall is out of its domain");
     if (!neighbors_.consistent(n, needs_setup_, law_.has_history()))
         corrupt("the neighbor list does not fit the particles or the pair style");
+    // a setup evaluation on the list as it is needs all of it, with its held positions
+    if (fields_changed_ && !(neighbors_.rows() == n && neighbors_.held_positions(p_))) needs_setup_ = true;
     // the force parts feed the next half kick, unless a setup evaluation comes first
     const Channels &c = tracker_.channels();
     if (tracking_ && !needs_setup_ && !tracker_.evaluated()) corrupt("contact tracking has no evaluation");
