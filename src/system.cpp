@@ -360,7 +360,8 @@ void System::report_unstable(size_t i) const {
 }
 
 VelocityVerlet::Next System::setup(bool rebuild) {
-    // As LAMMPS's setup: a fresh list, and forces without advancing shear history.
+    // As LAMMPS's setup: a fresh list (with rebuild), and forces without advancing shear
+    // history.
     // If the first step is then refused, forces, history and records are put back,
     // so that the failed call leaves the particles and their contacts as they were.
     verlet_.prepare(dt_);
