@@ -82,6 +82,7 @@ public:
         return checked(p, max_drift, threads, next_drift_lanes);
     }
 
+private:
     // The first free particle in [begin, end) whose next half kick and drift would move
     // it more than max_drift or give a non-finite velocity or angular velocity; p.size()
     // if none. Reads only, so that a refused step leaves the state untouched.
@@ -94,7 +95,6 @@ public:
         return p.size();
     }
 
-private:
     // pass(arrays, begin, end, limit, over) over chunks of the particles on up to threads
     // threads, returning the largest next_drift_sq() of its chunk and counting those over
     // limit; the first unstable particle is searched for only in chunks that have one.

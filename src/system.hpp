@@ -209,7 +209,7 @@ private:
     bool needs_setup_ = true;
     // Held external forces changed since the last evaluation, and nothing else did: the
     // next gran_step call starts with a setup evaluation on the list as it is (a coupled
-    // code changes them every step, and a fresh list costs ten steps).
+    // code changes them every step, and a fresh, reordered list cost twenty steps of the chute).
     bool fields_changed_ = false;
     std::vector<double> setup_force_, setup_torque_; // the setup's copies (see setup())
 };
