@@ -1,7 +1,7 @@
 // The vector-lane loops of lanes.hpp. Each is compiled once per instruction set
 // (target_clones); the dynamic loader picks the best one the CPU has. The Verlet passes
-// also have loops written for AVX-512 (kick_drift_groups, kick_groups), chosen at run
-// time where the CPU has it.
+// also have loops written for AVX-512 (kick_drift_groups, kick_groups), and so has the
+// neighbor search (search_strips), chosen at run time where the CPU has it.
 #include "lanes.hpp"
 
 #include <algorithm>
@@ -426,6 +426,96 @@ GRAN_CLONES double kick_lanes(const VerletArrays &a, const FieldForces *fields, 
 GRAN_CLONES double next_drift_lanes(const VerletArrays &a, size_t begin, size_t end, double limit, size_t &over) {
     const FloatingPointHeld environment;
     return kick_all<0, false>(a, nullptr, begin, end, limit, over);
+}
+
+namespace {
+
+// search_lanes() cell by cell. A cell lists its particles in storage order, so its
+// candidates j > i are those from its end down to the first j <= i. Each candidate is
+// written, and the row grows by whether it is kept: a branch on that mispredicted often
+// (1 candidate in 4 is kept), and the build took 20% longer.
+size_t search_cells(const SearchBins &b, const SearchRow &row, const double (*shift)[3], uint32_t *out,
+                    size_t &touching) {
+    size_t kept = 0, touch = 0;
+    for (size_t c = 0; c < row.ranges; ++c) {
+        const uint32_t code = row.code[c];
+        const double *sh = shift[code];
+        for (uint32_t k = row.last[c]; k > row.first[c] && b.index[k - 1] > row.i; --k) {
+            const uint32_t j = b.index[k - 1];
+            const double radsum = row.radius + b.radius[j];
+            const double cut = radsum + row.skin;
+            const double d0 = row.xi[0] - (b.x[k - 1] + sh[0]), d1 = row.xi[1] - (b.y[k - 1] + sh[1]),
+                         d2 = row.xi[2] - (b.z[k - 1] + sh[2]);
+            const double rsq = d0 * d0 + d1 * d1 + d2 * d2;
+            const bool listed = !(row.frozen && b.frozen[j]);
+            out[kept] = j | (code << 27);
+            kept += listed & (rsq < cut * cut);
+            touch += listed & (rsq < radsum * radsum);
+        }
+    }
+    touching = touch;
+    return kept;
+}
+
+#if defined(GRAN_KICK_AVX512)
+// search_lanes() 8 candidates at a time, over ranges that may span several cells: the
+// lanes past a range's end are masked off, the partners kept are packed to the front of
+// a register and stored together.
+[[gnu::target("avx512f")]] size_t search_strips(const SearchBins &b, const SearchRow &row,
+                                                const double (*shift)[3], uint32_t *out, size_t &touching) {
+    const __m512d xi0 = _mm512_set1_pd(row.xi[0]), xi1 = _mm512_set1_pd(row.xi[1]), xi2 = _mm512_set1_pd(row.xi[2]);
+    const __m512d radi = _mm512_set1_pd(row.radius), skin = _mm512_set1_pd(row.skin);
+    const __m512i i = _mm512_set1_epi64(int64_t(row.i));
+    size_t kept = 0, touch = 0;
+    for (size_t c = 0; c < row.ranges; ++c) {
+        const double *sh = shift[row.code[c]];
+        const __m512d s0 = _mm512_set1_pd(sh[0]), s1 = _mm512_set1_pd(sh[1]), s2 = _mm512_set1_pd(sh[2]);
+        const __m512i code = _mm512_set1_epi64(int64_t(row.code[c]) << 27);
+        for (size_t k = row.first[c]; k < row.last[c]; k += 8) {
+            const size_t left = row.last[c] - k;
+            const __mmask8 in = left >= 8 ? __mmask8(0xff) : __mmask8((1u << left) - 1);
+            const __m512i index = _mm512_maskz_loadu_epi32(__mmask16(in), b.index + k);
+            const __m512i j = _mm512_maskz_cvtepu32_epi64(
+                in, _mm512_mask_extracti64x4_epi64(_mm256_setzero_si256(), 0xf, index, 0));
+            const __m512d d0 = _mm512_sub_pd(xi0, _mm512_add_pd(_mm512_maskz_loadu_pd(in, b.x + k), s0));
+            const __m512d d1 = _mm512_sub_pd(xi1, _mm512_add_pd(_mm512_maskz_loadu_pd(in, b.y + k), s1));
+            const __m512d d2 = _mm512_sub_pd(xi2, _mm512_add_pd(_mm512_maskz_loadu_pd(in, b.z + k), s2));
+            const __m512d rsq =
+                _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(d0, d0), _mm512_mul_pd(d1, d1)), _mm512_mul_pd(d2, d2));
+            const __m512d radsum = _mm512_add_pd(radi, _mm512_mask_i64gather_pd(_mm512_setzero_pd(), in, j, b.radius, 8));
+            const __m512d cut = _mm512_add_pd(radsum, skin);
+            __mmask8 keep = in & _mm512_cmpgt_epu64_mask(j, i) & _mm512_cmp_pd_mask(rsq, _mm512_mul_pd(cut, cut), _CMP_LT_OQ);
+            if (row.frozen) // (frozen rows come together, at a frozen base: the branch predicts well)
+                for (size_t l = 0; l < 8 && l < left; ++l)
+                    if (b.frozen[b.index[k + l]]) keep &= __mmask8(~(1u << l));
+            const __mmask8 touches = keep & _mm512_cmp_pd_mask(rsq, _mm512_mul_pd(radsum, radsum), _CMP_LT_OQ);
+            const __m512i packed = _mm512_maskz_compress_epi64(keep, _mm512_or_si512(j, code));
+            _mm256_storeu_si256(reinterpret_cast<__m256i *>(out + kept), _mm512_maskz_cvtepi64_epi32(0xff, packed));
+            kept += size_t(__builtin_popcount(keep));
+            touch += size_t(__builtin_popcount(touches));
+        }
+    }
+    touching = touch;
+    return kept;
+}
+#endif
+
+} // namespace
+
+bool search_in_strips() {
+#if defined(GRAN_KICK_AVX512)
+    return __builtin_cpu_supports("avx512f");
+#else
+    return false;
+#endif
+}
+
+size_t search_lanes(const SearchBins &bins, const SearchRow &row, const double (*shift)[3], uint32_t *out,
+                    size_t &touching) {
+#if defined(GRAN_KICK_AVX512)
+    if (search_in_strips()) return search_strips(bins, row, shift, out, touching);
+#endif
+    return search_cells(bins, row, shift, out, touching);
 }
 
 } // namespace gran

@@ -5,7 +5,9 @@
 // - contact_lanes() applies the contact law to a batch of touching pairs;
 // - kick_drift_lanes() and kick_lanes() are the two passes of velocity Verlet (with
 //   loops of their own for AVX-512, see lanes.cpp), and next_drift_lanes() the second's
-//   check of the next step alone.
+//   check of the next step alone;
+// - search_lanes() finds a neighbor list row's partners among the candidates of its
+//   cells (in AVX-512 registers where the CPU has it, scalar otherwise).
 //
 // Each lane does exactly the scalar operations, in IEEE double precision without fused
 // multiply-adds, so that results do not depend on the CPU the library runs on, and
@@ -125,5 +127,39 @@ double kick_lanes(const VerletArrays &a, const FieldForces *fields, size_t begin
 // whose second half kick is done: returns their largest next_drift_sq(), and counts those
 // over limit in over. Reads only.
 double next_drift_lanes(const VerletArrays &a, size_t begin, size_t end, double limit, size_t &over);
+
+// The particles of the neighbor search's cells, cell by cell, each cell's in storage
+// order: their positions in that order (so that a run of cells reads as contiguous
+// memory), and their storage indices. radius and frozen are by storage index.
+struct SearchBins {
+    const double *x, *y, *z;
+    const uint32_t *index;
+    const double *radius;
+    const unsigned char *frozen;
+};
+
+// The search of one row: particle i (storage index) and the ranges [first[c], last[c])
+// of SearchBins that hold its candidates, with the image shift code of each.
+struct SearchRow {
+    uint32_t i;
+    double xi[3], radius, skin;
+    bool frozen;
+    size_t ranges;
+    const uint32_t *first, *last, *code;
+};
+
+// Whether search_lanes() takes its ranges in vector lanes, where the CPU has AVX-512:
+// then a range may span several cells (adjacent ones that are adjacent in the bins too),
+// and each candidate is tested for j > i. Otherwise each range must be one cell, whose
+// candidates are taken from its end down to the first j <= i.
+bool search_in_strips();
+
+// The entries of row i (partners j > i within Ri + Rj + skin of their image, packed with
+// the shift code, frozen pairs left out) written to out, in no particular order; out has
+// room for every candidate of the ranges and 8 more. Returns how many, and counts in
+// touching those closer than Ri + Rj. Both forms compare the same doubles, formed as the
+// scalar code forms them, so that they find the same rows.
+size_t search_lanes(const SearchBins &bins, const SearchRow &row, const double (*shift)[3], uint32_t *out,
+                    size_t &touching);
 
 } // namespace gran

@@ -7,6 +7,7 @@
 #include <utility>
 
 #include "error.hpp"
+#include "lanes.hpp"
 #include "parallel.hpp"
 
 namespace gran {
@@ -25,6 +26,7 @@ struct Grid {
     bool periodic[3];
     int slow, middle, fast; // the axes, from slowest varying to fastest
     long interior[27];      // the numbers of the cells around one away from the edges, less its own
+    long strip[9];          // the same for the middle cells of the 9 rows of 3 along the fast axis
 
     long cell_of(int axis, double x) const {
         const long c = static_cast<long>((x - origin[axis]) * inv_width[axis]);
@@ -99,6 +101,12 @@ Grid make_grid(const Particles &p, const Box &box, double skin) {
         around_offset(offset, d);
         g.interior[offset] = d[0] * step[0] + d[1] * step[1] + d[2] * step[2];
     }
+    for (int k = 0; k < 9; ++k) {
+        long d[3] = {0, 0, 0};
+        d[g.middle] = k % 3 - 1;
+        d[g.slow] = k / 3 - 1;
+        g.strip[k] = d[0] * step[0] + d[1] * step[1] + d[2] * step[2];
+    }
     return g;
 }
 
@@ -141,28 +149,58 @@ struct Bins {
     }
 };
 
-// The cells around one cell, with the image shift of each (27 or fewer on open axes).
+// The particles' positions in the order of the bins, written into storage (3 values
+// per particle) that the caller lends (see SearchBins).
+SearchBins bin_values(const Particles &p, const Bins &bins, std::vector<double> &storage) {
+    const size_t n = bins.particles.size();
+    storage.resize(3 * n);
+    double *x = storage.data(), *y = x + n, *z = y + n;
+    for (size_t k = 0; k < n; ++k) {
+        const double *at = &p.x[3 * size_t(bins.particles[k])];
+        x[k] = at[0];
+        y[k] = at[1];
+        z[k] = at[2];
+    }
+    return {x, y, z, bins.particles.data(), p.radius.data(), p.frozen.data()};
+}
+
+// The bin ranges of the cells around one cell, with the image shift of each (27 or
+// fewer on open axes). With strips (see search_in_strips()), cells adjacent along the
+// grid's fast axis are joined into one range where they are adjacent in the bins too
+// and share a shift: 9 ranges away from the edges.
 struct Stencil {
     size_t cell = SIZE_MAX; // whose stencil this is
     size_t count = 0;
-    size_t around[27];
-    uint32_t code[27];
+    uint32_t first[27], last[27], code[27];
 
-    void center(const Grid &g, const long ci[3], size_t home) {
+    void center(const Grid &g, const Bins &bins, const long ci[3], size_t home, bool strips) {
         bool interior = true;
         for (int a = 0; a < 3; ++a) interior = interior && ci[a] > 0 && ci[a] + 1 < g.cells[a];
+        count = 0;
+        const auto add = [&](size_t from, size_t to, uint32_t shift) { // cells [from, to)
+            first[count] = bins.start[from];
+            last[count] = bins.start[to];
+            code[count++] = shift;
+        };
         if (interior) { // the common case: no wrapping, no edge, the offsets of any cell
-            for (int offset = 0; offset < 27; ++offset) {
-                around[offset] = static_cast<size_t>(long(home) + g.interior[offset]);
-                code[offset] = NeighborList::kNoShift;
-            }
-            count = 27;
+            if (strips)
+                for (int k = 0; k < 9; ++k) {
+                    const size_t middle = size_t(long(home) + g.strip[k]);
+                    add(middle - 1, middle + 2, NeighborList::kNoShift);
+                }
+            else
+                for (int offset = 0; offset < 27; ++offset) {
+                    const size_t c = size_t(long(home) + g.interior[offset]);
+                    add(c, c + 1, NeighborList::kNoShift);
+                }
             return;
         }
-        count = 0;
+        size_t previous = SIZE_MAX; // the cell added last, when it may be joined
         for (int offset = 0; offset < 27; ++offset) {
-            int d[3];
-            around_offset(offset, d);
+            long d[3];
+            d[g.slow] = offset / 9 - 1;
+            d[g.middle] = (offset / 3) % 3 - 1;
+            d[g.fast] = offset % 3 - 1; // fastest, so that joinable cells come in turn
             long c[3];
             int s[3];
             bool inside = true;
@@ -172,9 +210,17 @@ struct Stencil {
                 if (s[a] != 0 && !g.periodic[a]) inside = false;
                 c[a] -= s[a] * g.cells[a];
             }
-            if (!inside) continue;
-            around[count] = g.flat(c[0], c[1], c[2]);
-            code[count++] = (s[0] + 1) + 3 * (s[1] + 1) + 9 * (s[2] + 1);
+            if (!inside) {
+                previous = SIZE_MAX;
+                continue;
+            }
+            const size_t around = g.flat(c[0], c[1], c[2]);
+            const uint32_t shift = uint32_t((s[0] + 1) + 3 * (s[1] + 1) + 9 * (s[2] + 1));
+            if (strips && d[g.fast] > -1 && previous != SIZE_MAX && around == previous + 1 && code[count - 1] == shift)
+                last[count - 1] = bins.start[around + 1];
+            else
+                add(around, around + 1, shift);
+            previous = around;
         }
     }
 };
@@ -185,48 +231,23 @@ struct Stencil {
 // row to row while they share a cell, as storage in cell order mostly does); a pair is
 // examined only from its lower index, so each distance is computed once. Returns how
 // many of the row's pairs touch.
-size_t search_row(const Particles &p, const Grid &g, const Bins &bins, const double (*shift)[3],
-                  double skin, uint32_t i, Stencil &stencil, std::vector<uint32_t> &row) {
+size_t search_row(const Particles &p, const Grid &g, const Bins &bins, const SearchBins &values,
+                  const double (*shift)[3], double skin, uint32_t i, Stencil &stencil, std::vector<uint32_t> &row) {
     const size_t first = row.size();
-    const double *x = p.x.data(), *radius = p.radius.data();
-    const double xi[3] = {x[3 * i], x[3 * i + 1], x[3 * i + 2]};
+    const double *xi = &p.x[3 * i];
     const long ci[3] = {g.cell_of(0, xi[0]), g.cell_of(1, xi[1]), g.cell_of(2, xi[2])};
     const size_t home = g.flat(ci[0], ci[1], ci[2]);
     if (stencil.cell != home) {
-        stencil.center(g, ci, home);
+        stencil.center(g, bins, ci, home, search_in_strips());
         stencil.cell = home;
     }
-    const bool frozen_i = p.frozen[i];
-    const double radi = radius[i];
-    // Each candidate is written, and the row grows by whether it is kept: a branch on
-    // that mispredicted often (1 candidate in 4 is kept), and the build took 20% longer.
-    size_t touching = 0, candidates = 0;
-    for (size_t c = 0; c < stencil.count; ++c)
-        candidates += bins.start[stencil.around[c] + 1] - bins.start[stencil.around[c]];
-    row.resize(first + candidates);
-    uint32_t *out = row.data();
-    size_t kept = first;
-    for (size_t c = 0; c < stencil.count; ++c) {
-        const uint32_t code = stencil.code[c];
-        const double *sh = shift[code];
-        const size_t cell = stencil.around[c];
-        // a cell lists its particles in storage order, so those after i end it
-        for (uint32_t k = bins.start[cell + 1]; k > bins.start[cell] && bins.particles[k - 1] > i; --k) {
-            const uint32_t j = bins.particles[k - 1];
-            const double radsum = radi + radius[j];
-            const double cut = radsum + skin;
-            double rsq = 0.0;
-            for (int a = 0; a < 3; ++a) {
-                const double del = xi[a] - (x[3 * j + a] + sh[a]);
-                rsq += del * del;
-            }
-            const bool listed = !(frozen_i && p.frozen[j]);
-            out[kept] = j | (code << 27);
-            kept += listed & (rsq < cut * cut);
-            touching += listed & (rsq < radsum * radsum);
-        }
-    }
-    row.resize(kept);
+    size_t candidates = 0;
+    for (size_t c = 0; c < stencil.count; ++c) candidates += stencil.last[c] - stencil.first[c];
+    row.resize(first + candidates + 8);
+    const SearchRow search{i, {xi[0], xi[1], xi[2]}, p.radius[i], skin, bool(p.frozen[i]),
+                           stencil.count, stencil.first, stencil.last, stencil.code};
+    size_t touching = 0;
+    row.resize(first + search_lanes(values, search, shift, row.data() + first, touching));
     // Sorted by partner: the order in which forces are summed then does not depend on
     // the grid, and so not on the skin. Rows are short: insertion sort.
     uint32_t *r = row.data() + first;
@@ -315,6 +336,9 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     }
     const Grid g = make_grid(p, box, skin);
     const Bins bins(p, g, false);
+    // (the positions in bin order borrow the storage of the next held positions, which
+    // are written after the search: a build then needs no more memory than before)
+    const SearchBins values = bin_values(p, bins, spare_xhold_);
 
     // The rows are searched in contiguous parts, one per thread. The new list is written
     // into the spare arrays, which stay mapped from build to build (in a VM a page fault
@@ -361,7 +385,7 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
             for (size_t i = part_start[k]; i < part_start[k + 1]; ++i) {
                 row.clear();
                 part.touching[blocks.of(i)] +=
-                    search_row(p, g, bins, shift_, skin, static_cast<uint32_t>(i), stencil, row);
+                    search_row(p, g, bins, values, shift_, skin, static_cast<uint32_t>(i), stencil, row);
                 start[i + 1] = static_cast<uint32_t>(row.size());
                 const auto [entry, slot] = part.rows.place(row.size());
                 std::copy(row.begin(), row.end(), entry);

@@ -26,8 +26,9 @@ static double uniform(uint64_t *state) { /* splitmix64 */
 enum { NX = 10, NY = 10, NZ = 8, N = NX * NY * NZ, STEPS = 400 };
 
 /* A polydisperse lattice falling on a floor in a box periodic in x and y, with one
- * frozen particle, and either held external forces (variant 0) or limit_damping and a
- * tangential law of its own (variant 1): every branch of the contact law is taken. With
+ * frozen particle, and either held external forces (variant 0) or limit_damping, a
+ * tangential law of its own and a frozen bottom layer (variant 1, whose frozen pairs the
+ * neighbor search leaves out): every branch of the contact law is taken. With
  * the floor, the second kick adds no field. Variant 2 has no floor and no external forces,
  * so that the second kick adds gravity, and 5 particles fewer on 3 threads, so that each
  * thread's particles end in a part group of 8 (the AVX-512 Verlet loops take groups of
@@ -63,6 +64,7 @@ static void run(gran_model model, int variant) {
     const size_t n = variant == 2 ? N - 5 : N;
     check(gran_add_particles(sys, n, x, v, w, r, rho, NULL), sys, "add");
     check(gran_set_frozen(sys, 7, 1), sys, "frozen");
+    for (int64_t id = 0; variant == 1 && id < NX * NY; ++id) check(gran_set_frozen(sys, id, 1), sys, "frozen");
     if (variant == 0) check(gran_set_external(sys, fext, text, N), sys, "external");
     int id = -1;
     if (variant == 2) check(gran_set_threads(sys, 3), sys, "threads");
