@@ -33,9 +33,10 @@ public:
     }
 
     // First half kick, then drift, on up to threads threads. In the same pass, compares
-    // the new positions with held ones (3 per particle, or null for none), when check.
-    // Returns whether the list built at the held positions may miss a pair closer than
-    // Ri + Rj (always, without held ones; never, without check).
+    // the new positions with held ones (3 per particle, or null for none), when check,
+    // and then sets moved to how they moved from them. Returns whether the list built at
+    // the held positions may miss a pair closer than Ri + Rj (always, without held ones;
+    // never, without check).
     //
     // It cannot while every particle is within skin/2 of its held position. Nor can it
     // while the displacements d fit in a box whose diagonal is at most a skin: each
@@ -43,26 +44,29 @@ public:
     // gap by at most |(d_i - c) - (d_j - c)| <= skin. A flow that carries all particles
     // along (a chute over its base, a shear band) is thus rebuilt when the displacements
     // differ by a skin, not whenever the fastest particle has moved half of one.
-    bool initial(Particles &p, const double *held, bool check, double skin, size_t threads) const {
+    bool initial(Particles &p, const double *held, bool check, double skin, size_t threads,
+                 Displacements &moved) const {
         if (!check) held = nullptr;
-        std::array<Displacements, kMaxThreads> moved{};
+        std::array<Displacements, kMaxThreads> each{};
         const VerletArrays arrays = arrays_of(p);
         const double trigger = 0.25 * skin * skin;
         for_chunks(threads, p.size(), [&, held, trigger](size_t t, size_t begin, size_t end) {
-            moved[t] = kick_drift_lanes(arrays, begin, end, held, trigger);
+            each[t] = kick_drift_lanes(arrays, begin, end, held, trigger);
         });
         if (!check) return false;
         if (!held) return true;
-        Displacements all;
-        for (const Displacements &m : moved) all.merge(m);
-        return all.far > 0 && !(all.spread_sq() <= skin * skin);
+        moved = Displacements();
+        for (size_t t = 0; t < team(threads); ++t) moved.merge(each[t]);
+        return moved.far > 0 && !(moved.spread_sq() <= skin * skin);
     }
 
-    // What a check of the next step found: its first unstable particle (size() if none)
-    // and the square of the farthest any particle will drift.
+    // What a check of the next step found: its first unstable particle (size() if none),
+    // the square of the farthest any particle will drift, and the box of the drift's
+    // displacements.
     struct Next {
         size_t unstable;
         double drift_sq;
+        Displacements drift;
     };
 
     // Second half kick, on up to threads threads, after completing each particle's force
@@ -70,8 +74,8 @@ public:
     // as first_unstable() does, and returns what it found.
     Next final(Particles &p, const FieldForces *fields, double max_drift, size_t threads) const {
         return checked(p, max_drift, threads, [fields](const VerletArrays &a, size_t begin, size_t end,
-                                                       double limit, size_t &over) {
-            return kick_lanes(a, fields, begin, end, limit, over);
+                                                       double limit, Displacements &next) {
+            return kick_lanes(a, fields, begin, end, limit, next);
         });
     }
 
@@ -95,22 +99,29 @@ private:
         return p.size();
     }
 
-    // pass(arrays, begin, end, limit, over) over chunks of the particles on up to threads
-    // threads, returning the largest next_drift_sq() of its chunk and counting those over
-    // limit; the first unstable particle is searched for only in chunks that have one.
+    // pass(arrays, begin, end, limit, next) over chunks of the particles on up to threads
+    // threads, returning the largest next_drift_sq() of its chunk and its drift's box in
+    // next, which counts those over limit; the first unstable particle is searched for
+    // only in chunks that have one.
     template <class Pass> Next checked(Particles &p, double max_drift, size_t threads, const Pass &pass) const {
         std::array<size_t, kMaxThreads> unstable;
         std::array<double, kMaxThreads> farthest{};
+        std::array<Displacements, kMaxThreads> drift{};
         unstable.fill(p.size());
         const VerletArrays arrays = arrays_of(p);
         for_chunks(threads, p.size(), [&](size_t t, size_t begin, size_t end) {
-            size_t over = 0;
-            farthest[t] = pass(arrays, begin, end, max_drift * max_drift, over);
-            if (over) unstable[t] = first_unstable(p, max_drift, begin, end);
+            farthest[t] = pass(arrays, begin, end, max_drift * max_drift, drift[t]);
+            if (drift[t].far) unstable[t] = first_unstable(p, max_drift, begin, end);
         });
-        return {*std::min_element(unstable.begin(), unstable.end()),
-                *std::max_element(farthest.begin(), farthest.end())};
+        const size_t used = team(threads);
+        Next next{*std::min_element(unstable.begin(), unstable.begin() + used),
+                  *std::max_element(farthest.begin(), farthest.begin() + used), Displacements()};
+        for (size_t t = 0; t < used; ++t) next.drift.merge(drift[t]);
+        return next;
     }
+
+    // How many of the per-thread results a loop on up to threads threads fills.
+    static size_t team(size_t threads) { return std::clamp<size_t>(threads, 1, kMaxThreads); }
 
     VerletArrays arrays_of(Particles &p) const {
         return {p.x.data(), p.v.data(), p.omega.data(), p.force.data(), p.torque.data(), p.mass.data(),

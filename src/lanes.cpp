@@ -179,17 +179,36 @@ template <bool Held>
 
 // Fields: 0 none, 1 gravity, 2 gravity and external forces. Without Kick, only the check
 // of the next step, on particles whose kick is done (Fields 0): it reads, and writes nothing.
+// Running extremes four lanes wide, so that each comparison waits for the one four
+// values back, as a loop of one extreme would.
+struct Extremes {
+    double lo[4] = {HUGE_VAL, HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[4] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+
+    [[gnu::always_inline]] inline void add(const double *values, size_t n) {
+        for (size_t l = 0; l < n; ++l) {
+            lo[l % 4] = lo[l % 4] < values[l] ? lo[l % 4] : values[l];
+            hi[l % 4] = hi[l % 4] > values[l] ? hi[l % 4] : values[l];
+        }
+    }
+    double least() const { return std::min(std::min(lo[0], lo[1]), std::min(lo[2], lo[3])); }
+    double most() const { return std::max(std::max(hi[0], hi[1]), std::max(hi[2], hi[3])); }
+};
+
+// Fields: 0 none, 1 gravity, 2 gravity and external forces. Without Kick, only the check
+// of the next step, on particles whose kick is done (Fields 0): it reads, and writes nothing.
 template <int Fields, bool Kick = true>
 [[gnu::always_inline]] inline double kick_runs(const VerletArrays &a, const FieldForces *fields, size_t begin,
-                                               size_t end, double limit, size_t &over) {
+                                               size_t end, double limit, Displacements &next) {
     static_assert(Kick || Fields == 0, "the check alone adds no fields");
     double *__restrict v = a.v, *__restrict w = a.w, *__restrict f = a.f, *__restrict t = a.t;
     const double dtv = a.dtv;
-    double most[4] = {0.0, 0.0, 0.0, 0.0};
+    // (drift is never NaN, and the largest is the same whichever way it is found; a step
+    // is NaN only where a value is not finite, which the drift reports)
+    Extremes farthest, steps[3];
     size_t count = 0;
     for (size_t first = begin; first < end; first += kRun) {
         const size_t n = end - first < kRun ? end - first : kRun;
-        double dtfm[kRun], dtirotate[kRun], drift[kRun];
+        double dtfm[kRun], dtirotate[kRun], drift[kRun], step[3][kRun];
         kick_factors(a, first, n, dtfm, dtirotate);
         GRAN_INDEPENDENT
         for (size_t l = 0; l < n; ++l) {
@@ -208,15 +227,20 @@ template <int Fields, bool Kick = true>
                     w[3 * i + k] = wi[k];
                 }
             });
-            drift[l] = next_drift_sq(vi, wi, fi, ti, dtfm[l], dtirotate[l], dtv);
+            double si[3];
+            drift[l] = next_drift(vi, wi, fi, ti, dtfm[l], dtirotate[l], dtv, si);
+            each_axis([&](int k) { step[k][l] = si[k]; });
             count += !(drift[l] <= limit);
         }
-        // four running maxima, so that each waits for the one four particles back (drift
-        // is never NaN, and the largest is the same whichever way it is found)
-        for (size_t l = 0; l < n; ++l) most[l % 4] = most[l % 4] < drift[l] ? drift[l] : most[l % 4];
+        farthest.add(drift, n);
+        each_axis([&](int k) { steps[k].add(step[k], n); });
     }
-    over = count;
-    return std::max(std::max(most[0], most[1]), std::max(most[2], most[3]));
+    next.far += count;
+    each_axis([&](int k) {
+        next.lo[k] = std::min(next.lo[k], steps[k].least());
+        next.hi[k] = std::max(next.hi[k], steps[k].most());
+    });
+    return std::max(0.0, farthest.most());
 }
 
 #if defined(GRAN_KICK_AVX512)
@@ -263,6 +287,19 @@ struct Group {
             _mm512_maskz_div_pd(free, _mm512_set1_pd(a.dtfrotate), inertia), frozen};
 }
 
+// Widens box by the extremes of a group's 3 registers of stride-3 values, by component.
+[[gnu::target("avx512f")]] inline void widen(Displacements &box, const __m512d lo[3], const __m512d hi[3]) {
+    double los[24], his[24];
+    for (int r = 0; r < 3; ++r) {
+        _mm512_storeu_pd(los + 8 * r, lo[r]);
+        _mm512_storeu_pd(his + 8 * r, hi[r]);
+    }
+    for (int e = 0; e < 24; ++e) {
+        box.lo[e % 3] = std::min(box.lo[e % 3], los[e]);
+        box.hi[e % 3] = std::max(box.hi[e % 3], his[e]);
+    }
+}
+
 // kick_drift_runs on whole groups from begin on; returns the first particle it left.
 template <bool Held>
 [[gnu::target("avx512f")]] size_t kick_drift_groups(const VerletArrays &a, size_t begin, size_t end,
@@ -300,17 +337,7 @@ template <bool Held>
             moved.far += size_t(__builtin_popcount(unsigned(_mm512_cmp_pd_mask(d2, far_sq, _CMP_GT_OQ))));
         }
     }
-    if constexpr (Held) {
-        double los[24], his[24];
-        for (int r = 0; r < 3; ++r) {
-            _mm512_storeu_pd(los + 8 * r, lo[r]);
-            _mm512_storeu_pd(his + 8 * r, hi[r]);
-        }
-        for (int e = 0; e < 24; ++e) {
-            moved.lo[e % 3] = std::min(moved.lo[e % 3], los[e]);
-            moved.hi[e % 3] = std::max(moved.hi[e % 3], his[e]);
-        }
-    }
+    if constexpr (Held) widen(moved, lo, hi);
     return i;
 }
 
@@ -318,15 +345,19 @@ template <bool Held>
 // the first particle it left.
 template <int Fields, bool Kick>
 [[gnu::target("avx512f")]] size_t kick_groups(const VerletArrays &a, const FieldForces *fields, size_t begin,
-                                              size_t end, double limit, size_t &count, double &most) {
+                                              size_t end, double limit, Displacements &next, double &most) {
     const double g[3] = {Fields ? fields->g[0] : 0.0, Fields ? fields->g[1] : 0.0, Fields ? fields->g[2] : 0.0};
     const __m512d gravity[3] = {_mm512_set_pd(g[1], g[0], g[2], g[1], g[0], g[2], g[1], g[0]),
                                 _mm512_set_pd(g[0], g[2], g[1], g[0], g[2], g[1], g[0], g[2]),
                                 _mm512_set_pd(g[2], g[1], g[0], g[2], g[1], g[0], g[2], g[1])};
     const __m512d zero = _mm512_setzero_pd(), dtv = _mm512_set1_pd(a.dtv), huge = _mm512_set1_pd(HUGE_VAL),
                   bound = _mm512_set1_pd(limit);
-    __m512d largest = zero;
-    size_t i = begin;
+    __m512d largest = zero, lo[3], hi[3];
+    for (int r = 0; r < 3; ++r) {
+        lo[r] = huge;
+        hi[r] = _mm512_set1_pd(-HUGE_VAL);
+    }
+    size_t count = 0, i = begin;
     for (; i + 8 <= end; i += 8) {
         const Group group = group_at(a, i);
         const __m512d frozen = _mm512_castsi512_pd(group.frozen);
@@ -357,6 +388,8 @@ template <int Fields, bool Kick>
             const __m512d vk = _mm512_add_pd(vr, _mm512_mul_pd(kick, fr));
             const __m512d wk = _mm512_add_pd(wr, _mm512_mul_pd(spin_kick, tr));
             const __m512d step = _mm512_mul_pd(dtv, vk);
+            lo[r] = _mm512_mask_min_pd(lo[r], 0xff, lo[r], step); // as the scalar loop's extremes
+            hi[r] = _mm512_mask_max_pd(hi[r], 0xff, hi[r], step);
             const __m512d poison = _mm512_add_pd(_mm512_mul_pd(vk, zero), _mm512_mul_pd(wk, zero));
             drift_sq[r] = _mm512_add_pd(_mm512_mul_pd(step, step), poison);
         }
@@ -369,6 +402,8 @@ template <int Fields, bool Kick>
     double lanes[8];
     _mm512_storeu_pd(lanes, largest);
     most = std::max(most, *std::max_element(lanes, lanes + 8));
+    next.far += count;
+    widen(next, lo, hi);
     return i;
 }
 #endif
@@ -391,19 +426,16 @@ template <bool Held>
 
 template <int Fields, bool Kick = true>
 [[gnu::always_inline]] inline double kick_all(const VerletArrays &a, const FieldForces *fields, size_t begin,
-                                              size_t end, double limit, size_t &over) {
+                                              size_t end, double limit, Displacements &next) {
 #if defined(GRAN_KICK_AVX512)
     if constexpr (Fields != 2) // (held external forces: the scalar loop)
         if (__builtin_cpu_supports("avx512f")) {
-            size_t count = 0, tail_count = 0;
             double most = 0.0;
-            const size_t rest = kick_groups<Fields, Kick>(a, fields, begin, end, limit, count, most);
-            const double tail_most = kick_runs<Fields, Kick>(a, fields, rest, end, limit, tail_count);
-            over = count + tail_count;
-            return std::max(most, tail_most);
+            const size_t rest = kick_groups<Fields, Kick>(a, fields, begin, end, limit, next, most);
+            return std::max(most, kick_runs<Fields, Kick>(a, fields, rest, end, limit, next));
         }
 #endif
-    return kick_runs<Fields, Kick>(a, fields, begin, end, limit, over);
+    return kick_runs<Fields, Kick>(a, fields, begin, end, limit, next);
 }
 
 } // namespace
@@ -416,16 +448,17 @@ GRAN_CLONES Displacements kick_drift_lanes(const VerletArrays &a, size_t begin, 
 }
 
 GRAN_CLONES double kick_lanes(const VerletArrays &a, const FieldForces *fields, size_t begin, size_t end,
-                              double limit, size_t &over) {
+                              double limit, Displacements &next) {
     const FloatingPointHeld environment;
-    if (!fields) return kick_all<0>(a, fields, begin, end, limit, over);
-    if (!fields->external) return kick_all<1>(a, fields, begin, end, limit, over);
-    return kick_all<2>(a, fields, begin, end, limit, over);
+    if (!fields) return kick_all<0>(a, fields, begin, end, limit, next);
+    if (!fields->external) return kick_all<1>(a, fields, begin, end, limit, next);
+    return kick_all<2>(a, fields, begin, end, limit, next);
 }
 
-GRAN_CLONES double next_drift_lanes(const VerletArrays &a, size_t begin, size_t end, double limit, size_t &over) {
+GRAN_CLONES double next_drift_lanes(const VerletArrays &a, size_t begin, size_t end, double limit,
+                                    Displacements &next) {
     const FloatingPointHeld environment;
-    return kick_all<0, false>(a, nullptr, begin, end, limit, over);
+    return kick_all<0, false>(a, nullptr, begin, end, limit, next);
 }
 
 namespace {

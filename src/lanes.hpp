@@ -68,18 +68,25 @@ inline double spin_kick_factor(double dtfrotate, double radius, double mass, uns
 
 // The square of how far the next half kick and drift of a particle (velocity v, spin
 // w, force f, torque t, 3 each, and its kick factors) move it, or infinity if they
-// give a non-finite velocity or spin.
-inline double next_drift_sq(const double *v, const double *w, const double *f, const double *t, double dtfm,
-                            double dtirotate, double dtv) {
+// give a non-finite velocity or spin; step gets the drift's components (dtv vk, as the
+// drift forms them).
+inline double next_drift(const double *v, const double *w, const double *f, const double *t, double dtfm,
+                         double dtirotate, double dtv, double step[3]) {
     double drift = 0.0;
     bool finite = true;
     for (int k = 0; k < 3; ++k) {
         const double vk = v[k] + dtfm * f[k];
         const double wk = w[k] + dtirotate * t[k];
-        drift += (dtv * vk) * (dtv * vk);
+        step[k] = dtv * vk;
+        drift += step[k] * step[k];
         finite = finite & std::isfinite(vk) & std::isfinite(wk);
     }
     return finite ? drift : HUGE_VAL;
+}
+inline double next_drift_sq(const double *v, const double *w, const double *f, const double *t, double dtfm,
+                            double dtirotate, double dtv) {
+    double step[3];
+    return next_drift(v, w, f, t, dtfm, dtirotate, dtv, step);
 }
 
 // What the integration passes read and write, and the step's constants.
@@ -90,11 +97,16 @@ struct VerletArrays {
     double dtv, dtf, dtfrotate;
 };
 
-// How particles have moved since their held positions: how many moved farther than a
-// trigger distance, and the box that bounds their displacements (lo, hi per axis).
+// How particles have moved since their held positions, or will move in the next drift:
+// how many farther than a trigger distance, and the box that bounds their displacements
+// (lo, hi per axis; empty for no particles).
 struct Displacements {
     size_t far = 0;
     double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+
+    // The box of no displacement, and the one of displacements unknown (unbounded).
+    static Displacements none() { return box(0.0); }
+    static Displacements unknown() { return box(HUGE_VAL); }
 
     void merge(const Displacements &d) {
         far += d.far;
@@ -109,6 +121,16 @@ struct Displacements {
         for (int k = 0; k < 3; ++k) s += (hi[k] - lo[k]) * (hi[k] - lo[k]);
         return s;
     }
+
+private:
+    static Displacements box(double half) {
+        Displacements d;
+        for (int k = 0; k < 3; ++k) {
+            d.lo[k] = -half;
+            d.hi[k] = half;
+        }
+        return d;
+    }
 };
 
 // The first half kick and the drift of particles [begin, end). With held positions (3
@@ -118,15 +140,14 @@ Displacements kick_drift_lanes(const VerletArrays &a, size_t begin, size_t end, 
                                double trigger);
 
 // The second half kick of particles [begin, end), after completing each one's force
-// with fields, when given. Returns the largest next_drift_sq() of them, and counts
-// those over limit in over.
+// with fields, when given. Returns the largest next_drift_sq() of them; next gets the
+// next drift's box (next_drift()'s steps), and counts those over limit.
 double kick_lanes(const VerletArrays &a, const FieldForces *fields, size_t begin, size_t end, double limit,
-                  size_t &over);
+                  Displacements &next);
 
 // The same check of the next step as kick_lanes() makes, alone, for particles [begin, end)
-// whose second half kick is done: returns their largest next_drift_sq(), and counts those
-// over limit in over. Reads only.
-double next_drift_lanes(const VerletArrays &a, size_t begin, size_t end, double limit, size_t &over);
+// whose second half kick is done. Reads only.
+double next_drift_lanes(const VerletArrays &a, size_t begin, size_t end, double limit, Displacements &next);
 
 // The particles of the neighbor search's cells, cell by cell, each cell's in storage
 // order: their positions in that order (so that a run of cells reads as contiguous

@@ -1,6 +1,8 @@
 #include "system.hpp"
 
 #include <algorithm>
+#include <array>
+#include <cfloat>
 #include <chrono>
 #include <cmath>
 #include <new>
@@ -247,11 +249,15 @@ void System::rebuild_neighbors(bool reorder) {
     } booked{profile_, started};
     ++profile_.neighbor_builds;
     NeighborList::check_box(p_, box_, skin_);
-    for_chunks(threads_, p_.size(), [&](size_t, size_t begin, size_t end) {
+    std::array<double, kMaxThreads> largest{};
+    for_chunks(threads_, p_.size(), [&](size_t t, size_t begin, size_t end) {
         double *x = p_.x.data();
         int32_t *image = p_.image.data();
         for (size_t i = begin; i < end; ++i)
-            for (int a = 0; a < 3; ++a) box_.wrap(a, x[3 * i + a], image[3 * i + a]);
+            for (int a = 0; a < 3; ++a) {
+                box_.wrap(a, x[3 * i + a], image[3 * i + a]);
+                largest[t] = std::max(largest[t], std::fabs(x[3 * i + a]));
+            }
     });
     if (reorder) {
         // particles in cell order, for locality in the search and the force loop;
@@ -262,6 +268,26 @@ void System::rebuild_neighbors(bool reorder) {
     }
     neighbors_.build(p_, box_, skin_, law_.has_history(), threads_);
     drift_bound_ = 0.0;
+    moved_bound_ = Displacements::none();
+    position_bound_ = *std::max_element(largest.begin(), largest.end());
+}
+
+bool System::needs_comparison(const VelocityVerlet::Next &next) {
+    // The drift bound adds the farthest any particle goes: while it stays well under
+    // skin/2, none has gone skin/2 from its held position.
+    drift_bound_ += std::sqrt(next.drift_sq);
+    // The drift moves a coordinate x by fl(x + d) - x, within half an ulp of x + d from
+    // d; x is at most its value at the build plus how far it has moved since.
+    double reach = 0.0;
+    for (int k = 0; k < 3; ++k) reach = std::max({reach, -moved_bound_.lo[k], moved_bound_.hi[k]});
+    const double rounding = (position_bound_ + reach + std::sqrt(next.drift_sq)) * DBL_EPSILON;
+    for (int k = 0; k < 3; ++k) {
+        moved_bound_.lo[k] += next.drift.lo[k] - rounding;
+        moved_bound_.hi[k] += next.drift.hi[k] + rounding;
+    }
+    // (a margin for the rounding of the comparison's own differences, so that it is
+    // skipped only where it would find the list whole)
+    return !(drift_bound_ < 0.45 * skin_) && !(moved_bound_.spread_sq() < 0.998 * skin_ * skin_);
 }
 
 template <bool Track>
@@ -453,12 +479,10 @@ void System::step(int64_t nsteps) {
     for (int64_t s = 0; s < nsteps; ++s) {
         if (tracking_) ledger_.half_kick(p_, verlet_, tracker_, dt_);
         double started = seconds_now();
-        // This step's drift adds at most the farthest the last kick foresaw: while the
-        // bound stays well under skin/2, the positions need no comparison with the held
-        // ones.
-        drift_bound_ += std::sqrt(next.drift_sq);
-        const bool check = !(drift_bound_ < 0.45 * skin_);
-        const bool moved_far = verlet_.initial(p_, neighbors_.held_positions(p_), check, skin_, threads_);
+        const bool check = needs_comparison(next);
+        Displacements moved;
+        const bool moved_far = verlet_.initial(p_, neighbors_.held_positions(p_), check, skin_, threads_, moved);
+        if (check && !moved_far) moved_bound_ = moved;
         profile_.integrate_seconds += seconds_now() - started;
         // Reordering on a fixed schedule, not at rebuilds, keeps the order of summation
         // independent of the skin (results are bitwise the same on open axes; on

@@ -129,6 +129,10 @@ private:
     // Wrap, rebuild the list; with reorder, first put storage in cell order (the
     // setup evaluation always does, which also prepares the integrator).
     void rebuild_neighbors(bool reorder);
+    // Whether the coming step's drift (its check foresaw next) must be compared with the
+    // held positions, to tell whether the list may miss a contact; widens the bounds on
+    // how far particles have moved since the last build by that drift.
+    bool needs_comparison(const VelocityVerlet::Next &next);
     // Contact forces plus gravity and external forces at time t, from zero; with saved,
     // history changed on the way is recorded there (see pair_forces). Then walls and
     // the callback; returns what the callback returned (0 without one). With
@@ -167,6 +171,14 @@ private:
     // unknown). It holds across gran_step calls: between them, positions change only by
     // calls that require a setup, whose build resets it.
     double drift_bound_ = HUGE_VAL;
+    // A box that holds every particle's displacement since the last build (unbounded
+    // while unknown), which holds across calls too. Each step's drift widens it by the
+    // box its check foresaw; a comparison with the held positions sets it to the exact
+    // one. While its diagonal stays under a skin, no comparison is needed.
+    Displacements moved_bound_ = Displacements::unknown();
+    // The largest magnitude of a coordinate at the last build (infinite while unknown),
+    // which bounds how much rounding adds to a drift.
+    double position_bound_ = HUGE_VAL;
     size_t threads_ = 1;
     gran_profile profile_ = gran_profile();
     PairScratch pair_scratch_;
