@@ -177,8 +177,6 @@ template <bool Held>
     return moved;
 }
 
-// Fields: 0 none, 1 gravity, 2 gravity and external forces. Without Kick, only the check
-// of the next step, on particles whose kick is done (Fields 0): it reads, and writes nothing.
 // Running extremes four lanes wide, so that each comparison waits for the one four
 // values back, as a loop of one extreme would.
 struct Extremes {
