@@ -32,11 +32,13 @@ enum { NX = 10, NY = 10, NZ = 8, N = NX * NY * NZ, STEPS = 400 };
  * the floor, the second kick adds no field. Variant 2 has no floor and no external forces,
  * so that the second kick adds gravity, and 5 particles fewer on 3 threads, so that each
  * thread's particles end in a part group of 8 (the AVX-512 Verlet loops take groups of
- * 8, the scalar loops the rest). */
+ * 8, the scalar loops the rest); its box is periodic in z too, so that the neighbor
+ * search's fast axis (the one of fewest cells, x) wraps, and the AVX-512 search's strips
+ * of cells along it are cut at the wrap. */
 static void run(gran_model model, int variant) {
     static double x[3 * N], v[3 * N], w[3 * N], r[N], rho[N], fext[3 * N], text[3 * N];
     const double lo[3] = {0, 0, 0}, hi[3] = {NX, NY, 12}, g[3] = {0.3, 0.1, -9.81};
-    const int periodic[3] = {1, 1, 0};
+    const int periodic[3] = {1, 1, variant == 2};
     uint64_t seed = 7 + (uint64_t)model;
     for (size_t i = 0; i < N; ++i) {
         const size_t c[3] = {i % NX, (i / NX) % NY, i / (NX * NY)};
