@@ -459,6 +459,13 @@ GRAN_CLONES double next_drift_lanes(const VerletArrays &a, size_t begin, size_t 
     return kick_all<0, false>(a, nullptr, begin, end, limit, next);
 }
 
+GRAN_CLONES bool all_equal(const double *values, size_t n) {
+    const FloatingPointHeld environment;
+    size_t differ = 0; // (a count rather than a search for the first, so that it runs in lanes)
+    for (size_t i = 0; i < n; ++i) differ += values[i] != values[0];
+    return differ == 0;
+}
+
 namespace {
 
 // search_lanes() cell by cell. A cell lists its particles in storage order, so its

@@ -7,7 +7,8 @@
 //   loops of their own for AVX-512, see lanes.cpp), and next_drift_lanes() the second's
 //   check of the next step alone;
 // - search_lanes() finds a neighbor list row's partners among the candidates of its
-//   cells (in AVX-512 registers where the CPU has it, scalar otherwise).
+//   cells (in AVX-512 registers where the CPU has it, scalar otherwise);
+// - all_equal() tells whether all particles have one radius.
 //
 // Each lane does exactly the scalar operations, in IEEE double precision without fused
 // multiply-adds, so that results do not depend on the CPU the library runs on, and
@@ -148,6 +149,9 @@ double kick_lanes(const VerletArrays &a, const FieldForces *fields, size_t begin
 // The same check of the next step as kick_lanes() makes, alone, for particles [begin, end)
 // whose second half kick is done. Reads only.
 double next_drift_lanes(const VerletArrays &a, size_t begin, size_t end, double limit, Displacements &next);
+
+// Whether values[0, n) are all the same (true for n = 0).
+bool all_equal(const double *values, size_t n);
 
 // The particles of the neighbor search's cells, cell by cell, each cell's in storage
 // order: their positions in that order (so that a run of cells reads as contiguous

@@ -251,14 +251,17 @@ inline void row_starts_in_window(const uint32_t *row_start, size_t row, size_t e
 // one by one: in a flow few listed pairs touch (1 in 15 in the chute), and a branch on
 // each pair's test mispredicted at almost every contact (15% longer). (A scan in
 // vector lanes was measured slower: this CPU's gathers cost more than the loads.)
-template <gran_model M, bool Track>
+// With Equal, all particles have the radius of the first, and the scan loads no radius:
+// the loads bound it (the chute's pair loop took 8% longer with them).
+template <gran_model M, bool Track, bool Equal>
 inline size_t block_pairs(const PairArrays &a, const KernelParams kp, size_t begin, size_t end,
                           const BlockOutput &out) {
     const double *x = a.x, *radius = a.radius, *shift = &a.shift[0][0];
     const uint32_t *entries = a.entries, *row_start = a.row_start, *slots = a.slots;
+    const double equal_sum = Equal ? radius[0] + radius[0] : 0.0;
     // entry e of row i: del = xi - xj(image), and |del|^2 returned, with Ri + Rj
     const auto separation = [&](size_t i, size_t e, double del[3], double &radsum) {
-        radsum = radius[i] + radius[NeighborList::partner(entries[e])];
+        radsum = Equal ? equal_sum : radius[i] + radius[NeighborList::partner(entries[e])];
         return pair_separation(x, shift, i, entries[e], del);
     };
     LaneBatch<M> batch(a, kp, out);
@@ -318,6 +321,7 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
     scratch.spills.resize(count);
     scratch.contacts.assign(count, 0);
     if (saved || Track) threads = 1;
+    const bool equal = all_equal(p.radius.data(), p.size());
     // Each thread takes a phase's blocks of one contiguous range of rows, so that the
     // particles' lines stay in its core's cache; the ranges hold like numbers of listed
     // pairs, as dense and dilute regions cost differently. Phase p has blocks 2k + p.
@@ -345,7 +349,8 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
             }
             const BlockOutput out{reach, arrays.pools ? &arrays.pools[b] : nullptr, &scratch.spills[b],
                                   saved, tracker, constants};
-            scratch.contacts[b] = block_pairs<M, Track>(arrays, kp, blocks.begin(b), blocks.end(b), out);
+            scratch.contacts[b] = equal ? block_pairs<M, Track, true>(arrays, kp, blocks.begin(b), blocks.end(b), out)
+                                        : block_pairs<M, Track, false>(arrays, kp, blocks.begin(b), blocks.end(b), out);
         }
     });
     size_t contacts = 0;
