@@ -252,7 +252,7 @@ inline void row_starts_in_window(const uint32_t *row_start, size_t row, size_t e
 // each pair's test mispredicted at almost every contact (15% longer). (A scan in
 // vector lanes was measured slower: this CPU's gathers cost more than the loads.)
 // With Equal, all particles have the radius of the first, and the scan loads no radius:
-// the loads bound it (the chute's pair loop took 8% longer with them).
+// the loads bound it (the chute's pair loop took 6-8% longer with them).
 template <gran_model M, bool Track, bool Equal>
 inline size_t block_pairs(const PairArrays &a, const KernelParams kp, size_t begin, size_t end,
                           const BlockOutput &out) {
