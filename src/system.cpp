@@ -275,12 +275,13 @@ void System::rebuild_neighbors(bool reorder) {
 bool System::needs_comparison(const VelocityVerlet::Next &next) {
     // The drift bound adds the farthest any particle goes: while it stays well under
     // skin/2, none has gone skin/2 from its held position.
-    drift_bound_ += std::sqrt(next.drift_sq);
+    const double farthest = std::sqrt(next.drift_sq);
+    drift_bound_ += farthest;
     // The drift moves a coordinate x by fl(x + d) - x, within half an ulp of x + d from
     // d; x is at most its value at the build plus how far it has moved since.
     double reach = 0.0;
     for (int k = 0; k < 3; ++k) reach = std::max({reach, -moved_bound_.lo[k], moved_bound_.hi[k]});
-    const double rounding = (position_bound_ + reach + std::sqrt(next.drift_sq)) * DBL_EPSILON;
+    const double rounding = (position_bound_ + reach + farthest) * DBL_EPSILON;
     for (int k = 0; k < 3; ++k) {
         moved_bound_.lo[k] += next.drift.lo[k] - rounding;
         moved_bound_.hi[k] += next.drift.hi[k] + rounding;
