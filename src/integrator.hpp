@@ -50,8 +50,8 @@ public:
         std::array<Displacements, kMaxThreads> each{};
         const VerletArrays arrays = arrays_of(p);
         const double trigger = 0.25 * skin * skin;
-        for_chunks(threads, p.size(), [&, held, trigger](size_t t, size_t begin, size_t end) {
-            each[t] = kick_drift_lanes(arrays, begin, end, held, trigger);
+        for_pieces(threads, p.size(), [&, held, trigger](size_t t, size_t begin, size_t end) {
+            each[t].merge(kick_drift_lanes(arrays, begin, end, held, trigger));
         });
         if (!check) return false;
         if (!held) return true;
@@ -109,9 +109,11 @@ private:
         std::array<Displacements, kMaxThreads> drift{};
         unstable.fill(p.size());
         const VerletArrays arrays = arrays_of(p);
-        for_chunks(threads, p.size(), [&](size_t t, size_t begin, size_t end) {
-            farthest[t] = pass(arrays, begin, end, max_drift * max_drift, drift[t]);
-            if (drift[t].far) unstable[t] = first_unstable(p, max_drift, begin, end);
+        for_pieces(threads, p.size(), [&](size_t t, size_t begin, size_t end) {
+            Displacements piece;
+            farthest[t] = std::max(farthest[t], pass(arrays, begin, end, max_drift * max_drift, piece));
+            if (piece.far) unstable[t] = std::min(unstable[t], first_unstable(p, max_drift, begin, end));
+            drift[t].merge(piece);
         });
         const size_t used = team(threads);
         Next next{*std::min_element(unstable.begin(), unstable.begin() + used),

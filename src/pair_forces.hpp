@@ -335,7 +335,7 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
             before[k + 1] = before[k] + list.row_starts()[blocks.end(b)] - list.row_starts()[blocks.begin(b)];
         }
     }
-    for_phases(threads, 2, phase_blocks, [&](size_t phase, size_t k) { return scratch.pairs_before[phase][k]; },
+    for_phases(threads, 2, phase_blocks, [&](size_t phase, size_t k) { return scratch.pairs_before[phase][k]; }, 1,
                [&](size_t phase, size_t, size_t first, size_t last) {
         for (size_t b = 2 * first + phase; b < 2 * last + phase; b += 2) {
             scratch.spills[b].clear();
