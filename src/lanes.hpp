@@ -89,13 +89,13 @@ inline double spin_kick_factor(double dtfrotate, double radius, double mass, uns
 inline double next_drift(const double *v, const double *w, const double *f, const double *t, double dtfm,
                          double dtirotate, double dtv, double step[3]) {
     double drift = 0.0;
-    bool finite = true;
+    int finite = 1; // (combined with & rather than &&, so that the loops stay free of branches)
     for (int k = 0; k < 3; ++k) {
         const double vk = v[k] + dtfm * f[k];
         const double wk = w[k] + dtirotate * t[k];
         step[k] = dtv * vk;
         drift += step[k] * step[k];
-        finite = finite & std::isfinite(vk) & std::isfinite(wk);
+        finite &= int(std::isfinite(vk)) & int(std::isfinite(wk));
     }
     return finite ? drift : HUGE_VAL;
 }
