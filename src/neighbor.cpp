@@ -340,7 +340,8 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     // are written after the search: a build then needs no more memory than before)
     const SearchBins values = bin_values(p, bins, spare_xhold_);
 
-    // The rows are searched in contiguous parts, one per thread. The new list is written
+    // The rows are searched in contiguous parts, four per thread, which the threads take
+    // as they finish (for_pieces()), so that a slower core searches fewer. The new list is written
     // into the spare arrays, which stay mapped from build to build (in a VM a page fault
     // costs more than copying the page): each part into a region placed where its rows
     // were in the last list, with a margin, and the regions are then closed up in place.
@@ -350,7 +351,7 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
         std::vector<std::pair<size_t, uint32_t>> vanished; // (block, slot) of pairs no longer listed
         std::vector<size_t> touching;                      // per block, pairs that touch now
     };
-    const size_t part_count = std::max<size_t>(1, std::min(threads, blocks.count()));
+    const size_t part_count = std::max<size_t>(1, std::min(threads > 1 ? 4 * threads : 1, blocks.count()));
     std::vector<Part> parts(part_count);
     const bool same_rows = row_start_.size() == n + 1;
     const size_t last_size = same_rows ? entry_.size() : size_hint_;
@@ -376,7 +377,7 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     std::vector<uint32_t> &start = spare_start_;
     start.resize(n + 1);
     start[0] = 0;
-    for_chunks(part_count, part_count, [&](size_t, size_t first_part, size_t last_part) {
+    for_pieces(threads, part_count, [&](size_t, size_t first_part, size_t last_part) {
         std::vector<uint32_t> row;
         for (size_t k = first_part; k < last_part; ++k) {
             Part &part = parts[k];
@@ -401,7 +402,7 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
                     if (slot_[old] != kNoHistory) part.vanished.push_back({blocks.of(i), slot_[old]});
             }
         }
-    });
+    }, 1);
     uint64_t total = 0;
     for (size_t i = 0; i < n; ++i) {
         total += start[i + 1];
@@ -463,7 +464,7 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     }
     std::vector<double> &xhold = spare_xhold_;
     xhold.resize(p.x.size());
-    for_chunks(threads, n, [&](size_t, size_t begin, size_t end) {
+    for_pieces(threads, n, [&](size_t, size_t begin, size_t end) {
         std::copy(p.x.begin() + 3 * begin, p.x.begin() + 3 * end, xhold.begin() + 3 * begin);
     });
 

@@ -40,9 +40,9 @@ template <class Weight> size_t split_at(size_t n, double target, const Weight &w
     return lo;
 }
 
-// The part of a thread's chunk not yet taken, [front, back), in one word: the thread
-// takes pieces from the front and others from the back, each piece by one
-// compare-and-swap, so that no item is taken twice. Items are numbered below 2^32.
+// The part of a thread's chunk not yet taken, [front, back), in one word: pieces are
+// taken from either end, each by one compare-and-swap, so that no item is taken twice
+// however the threads meet. Items are numbered below 2^32.
 struct alignas(64) Claim {
     std::atomic<uint64_t> range;
 
@@ -63,23 +63,23 @@ struct alignas(64) Claim {
     }
 };
 
-// Call body(phase, t, begin, end) for each phase in turn, over contiguous chunks of
-// [0, items(phase)), one per thread t, or for all of each on the calling thread when
-// threads <= 1 (no OpenMP team is then started at all). weight(phase, k), the cumulative
-// cost of the phase's items [0, k), balances the chunks. A phase begins once every thread
-// has done the one before; one team serves all phases, as starting one costs several
-// microseconds. Once a body has thrown, the phases left are not run, and the first
-// exception is rethrown.
+// Call body(phase, t, begin, end) for each phase in turn, over pieces of [0, items(phase))
+// of up to grain items, on up to threads threads, or for all of each on the calling
+// thread when threads <= 1 (no OpenMP team is then started at all). A phase begins once
+// every thread has done the one before; one team serves all phases, as starting one
+// costs several microseconds. Once a body has thrown, the phases left are not run, and
+// the first exception is rethrown.
 //
-// With grain > 0, a thread takes its chunk in pieces of up to grain items, and once it
-// is done, pieces left of the others': cores of unequal speed (a busy neighbour on a
-// shared host, a hybrid CPU's small cores) then finish together. Threads go in pairs
-// (0 and 1, 2 and 3, ...) whose chunks are adjacent: the first takes its pieces from the
-// front, the second from the back, and each goes on into its partner's chunk from the
-// same side, so that the pair meets at one item and each thread's items stay
-// contiguous, mostly the ones its cache holds from the step before. body may then be
-// called many times per thread and phase, with any piece: what it computes must not
-// depend on who takes which.
+// Each thread t has a contiguous chunk of the items, balanced by weight(phase, k), the
+// cumulative cost of the phase's items [0, k), and takes its pieces first; once it is
+// done, it takes pieces left of the others', so that cores of unequal speed (a busy
+// neighbour on a shared host, a hybrid CPU's small cores) finish together. Threads go
+// in pairs (0 and 1, 2 and 3, ...) whose chunks are adjacent: the first takes its pieces
+// from the front, the second from the back, and each goes on into its partner's chunk
+// from the same side, so that the pair meets at one item and each thread's items stay
+// contiguous, mostly the ones its cache holds from the step before. body may be called
+// many times per thread and phase, with any piece: what it computes must not depend on
+// who takes which. Items are numbered below 2^32 (see Claim).
 template <class Body, class Items, class Weight>
 void for_phases(size_t threads, size_t phases, const Items &items, const Weight &weight, size_t grain,
                 Body &&body) {
@@ -87,17 +87,17 @@ void for_phases(size_t threads, size_t phases, const Items &items, const Weight 
     size_t most = 0;
     for (size_t phase = 0; phase < phases; ++phase) most = std::max(most, size_t(items(phase)));
     if (threads > 1 && most > 1) {
-        if (grain > 0 && most >> 32) grain = 0; // (a claim holds 32-bit item numbers)
         std::exception_ptr failure;
         // A thread's claim is set when it starts a phase; until then it is empty, as every
         // claim is at the end of a phase.
         Claim claims[kMaxThreads];
-        if (grain > 0)
-            for (size_t t = 0; t < std::min(threads, kMaxThreads); ++t) claims[t].set(0, 0);
+        for (size_t t = 0; t < std::min(threads, kMaxThreads); ++t) claims[t].set(0, 0);
 #pragma omp parallel num_threads(static_cast<int>(threads))
         {
             const size_t t = static_cast<size_t>(omp_get_thread_num());
             const size_t count = static_cast<size_t>(omp_get_num_threads());
+            const bool front = t % 2 == 0;
+            const size_t partner = t ^ 1;
             for (size_t phase = 0; phase < phases; ++phase) {
                 const size_t n = items(phase);
                 const auto cost = [&](size_t k) { return weight(phase, k); };
@@ -110,21 +110,15 @@ void for_phases(size_t threads, size_t phases, const Items &items, const Weight 
                     failed = bool(failure);
                 }
                 if (!failed) try {
-                        if (grain == 0) {
-                            body(phase, t, begin, end);
-                        } else {
-                            claims[t].set(begin, end);
-                            const bool front = t % 2 == 0;
-                            const size_t partner = t ^ 1;
-                            const auto take_all = [&](size_t owner) {
-                                size_t first, last;
-                                while (claims[owner].take(front, grain, first, last)) body(phase, t, first, last);
-                            };
-                            take_all(t);
-                            if (partner < count) take_all(partner);
-                            for (size_t k = 1; k < count; ++k)
-                                if ((t + k) % count != partner) take_all((t + k) % count);
-                        }
+                        claims[t].set(begin, end);
+                        const auto take_all = [&](size_t owner) {
+                            size_t first, last;
+                            while (claims[owner].take(front, grain, first, last)) body(phase, t, first, last);
+                        };
+                        take_all(t);
+                        if (partner < count) take_all(partner);
+                        for (size_t k = 1; k < count; ++k)
+                            if ((t + k) % count != partner) take_all((t + k) % count);
                     } catch (...) {
 #pragma omp critical(gran_failure)
                         if (!failure) failure = std::current_exception();
@@ -144,25 +138,11 @@ void for_phases(size_t threads, size_t phases, const Items &items, const Weight 
     for (size_t phase = 0; phase < phases; ++phase) body(phase, size_t(0), size_t(0), size_t(items(phase)));
 }
 
-// Call body(t, begin, end) for contiguous chunks of [0, n), one per thread t (for_phases()
-// with one phase). weight(k), the cumulative cost of items [0, k), balances the chunks;
-// without one they hold equal numbers of items.
-template <class Body, class Weight>
-void for_chunks(size_t threads, size_t n, Body &&body, const Weight &weight) {
-    for_phases(
-        threads, 1, [n](size_t) { return n; }, [&](size_t, size_t k) { return weight(k); }, 0,
-        [&](size_t, size_t t, size_t begin, size_t end) { body(t, begin, end); });
-}
-
-template <class Body> void for_chunks(size_t threads, size_t n, Body &&body) {
-    for_chunks(threads, n, body, [](size_t k) { return k; });
-}
-
 // Call body(t, begin, end) for pieces of [0, n), each thread taking those of its own
 // chunk first and then those left of the others' (for_phases() with one phase and a
-// grain): pieces of about a thirty-second of a chunk, and of at least 1024 items.
-template <class Body> void for_pieces(size_t threads, size_t n, Body &&body) {
-    const size_t grain = std::max<size_t>(1024, n / (32 * std::max<size_t>(threads, 1)));
+// grain): pieces of about a thirty-second of a chunk, and of at least least items.
+template <class Body> void for_pieces(size_t threads, size_t n, Body &&body, size_t least = 1024) {
+    const size_t grain = std::max<size_t>(least, n / (32 * std::max<size_t>(threads, 1)));
     for_phases(
         threads, 1, [n](size_t) { return n; }, [](size_t, size_t k) { return k; }, grain,
         [&](size_t, size_t t, size_t begin, size_t end) { body(t, begin, end); });

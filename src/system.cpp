@@ -250,7 +250,7 @@ void System::rebuild_neighbors(bool reorder) {
     ++profile_.neighbor_builds;
     NeighborList::check_box(p_, box_, skin_);
     std::array<double, kMaxThreads> largest{};
-    for_chunks(threads_, p_.size(), [&](size_t t, size_t begin, size_t end) {
+    for_pieces(threads_, p_.size(), [&](size_t t, size_t begin, size_t end) {
         double *x = p_.x.data();
         int32_t *image = p_.image.data();
         for (size_t i = begin; i < end; ++i)
@@ -321,7 +321,7 @@ int System::compute_forces(bool shear_update, std::vector<SavedHistory> *saved, 
     profile_.pair_seconds += seconds_now() - started;
     if (fields_in_kick) return 0;
     const FieldForces fields(p_, gravity_);
-    for_chunks(threads_, n, [&](size_t, size_t begin, size_t end) {
+    for_pieces(threads_, n, [&](size_t, size_t begin, size_t end) {
         double *f = p_.force.data(), *tq = p_.torque.data();
         for (size_t i = begin; i < end; ++i) fields.apply(i, &f[3 * i], &tq[3 * i]);
     });
