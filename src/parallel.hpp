@@ -140,7 +140,8 @@ void for_phases(size_t threads, size_t phases, const Items &items, const Weight 
 
 // Call body(t, begin, end) for pieces of [0, n), each thread taking those of its own
 // chunk first and then those left of the others' (for_phases() with one phase and a
-// grain): pieces of about a thirty-second of a chunk, and of at least least items.
+// grain): pieces of about a thirty-second of a chunk, and of no fewer than least items
+// (the last of a chunk excepted).
 template <class Body> void for_pieces(size_t threads, size_t n, Body &&body, size_t least = 1024) {
     const size_t grain = std::max<size_t>(least, n / (32 * std::max<size_t>(threads, 1)));
     for_phases(
