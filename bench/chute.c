@@ -7,10 +7,11 @@
  * cached in build/bench/; later runs start from the cache. Times 1000 steps of it for
  * gran/hooke/history and gran/hertz/history on 1 and 2 threads, and with contact
  * tracking, and prints ns per particle-step, the share of neighbor-list builds, the
- * 1-thread profile and peak memory per particle, and the time LAMMPS takes for the same
- * steps of the same state when `lmp` is installed (set GRAN_BENCH_NO_LAMMPS=1 to skip
- * it, e.g. under a profiler). */
-#define _POSIX_C_SOURCE 199309L
+ * 1-thread profile and peak memory per particle, the cores' speeds before and after (on
+ * a shared host one core can run far slower than another), and the time LAMMPS takes
+ * for the same steps of the same state when `lmp` is installed (set
+ * GRAN_BENCH_NO_LAMMPS=1 to skip it, e.g. under a profiler). */
+#define _GNU_SOURCE /* sched_setaffinity() and sched_getcpu() (see common.h) */
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -247,6 +248,7 @@ static double lammps_reference(const state *s) {
 /* What one timed run measured. */
 typedef struct {
     double ns, fastest;   /* ns per particle-step over all blocks, and in the fastest */
+    int core;             /* the core a 1-thread run ran each block on; -1 if it moved */
     double neighbor_share; /* of the step time, in neighbor-list builds */
     double contacts, neighbors; /* per particle */
     double peak;          /* bytes per particle, when asked for */
@@ -269,7 +271,7 @@ static timing timed_run(const state *s, gran_model model, int threads, int track
     check(gran_step(sys, 100), sys, "warm-up");
     reset_peak_rss();
     check(gran_reset_profile(sys), sys, "profile");
-    timing t = {0, 1e300, 0, 0, 0, 0, {0, 0, 0, 0}};
+    timing t = {0, 1e300, current_core(), 0, 0, 0, 0, {0, 0, 0, 0}};
     double elapsed = 0.0;
     for (int block = 0; block < TIMED_STEPS / 100; ++block) {
         const double t0 = now();
@@ -277,6 +279,7 @@ static timing timed_run(const state *s, gran_model model, int threads, int track
         const double dt = now() - t0;
         elapsed += dt;
         if (dt < t.fastest) t.fastest = dt;
+        if (current_core() != t.core) t.core = -1;
     }
     gran_profile profile;
     check(gran_get_profile(sys, &profile), sys, "profile");
@@ -296,8 +299,10 @@ static timing timed_run(const state *s, gran_model model, int threads, int track
 }
 
 static void print_run(const char *what, int threads, const timing *t) {
-    printf("  %-20s %7d %12.1f %14.1f %13.1f%% %11.3f %12.3f\n", what, threads, t->ns, t->fastest,
-           100.0 * t->neighbor_share, t->contacts, t->neighbors);
+    char core[16] = "-";
+    if (threads == 1 && t->core >= 0) snprintf(core, sizeof core, "cpu%d", t->core);
+    printf("  %-20s %7d %12.1f %14.1f %13.1f%% %11.3f %12.3f %6s\n", what, threads, t->ns, t->fastest,
+           100.0 * t->neighbor_share, t->contacts, t->neighbors, core);
 }
 
 int main(void) {
@@ -312,8 +317,9 @@ int main(void) {
     char cpu[128];
     cpu_model(cpu, sizeof cpu);
     printf("chute flow, %zu particles, %d steps timed, %s\n", s.n, TIMED_STEPS, cpu);
-    printf("  %-20s %7s %12s %14s %14s %11s %12s\n", "pair style", "threads", "ns/p-step",
-           "fastest block", "neighbor time", "contacts/p", "neighbors/p");
+    print_core_speeds("before");
+    printf("  %-20s %7s %12s %14s %14s %11s %12s %6s\n", "pair style", "threads", "ns/p-step",
+           "fastest block", "neighbor time", "contacts/p", "neighbors/p", "core");
     const timing hooke1 = timed_run(&s, GRAN_HOOKE_HISTORY, 1, 0, 1, 100);
     print_run("gran/hooke/history", 1, &hooke1);
     const timing hooke2 = timed_run(&s, GRAN_HOOKE_HISTORY, 2, 0, 0, 100);
@@ -334,6 +340,7 @@ int main(void) {
            "neighbor %.1f, integrate %.1f, other %.1f\n",
            hooke1.parts[0], hooke1.parts[1], hooke1.parts[2], hooke1.parts[3]);
     printf("  peak bytes per particle %.0f (timed steps, gran/hooke/history, 1 thread)\n", hooke1.peak);
+    print_core_speeds("after");
     const double reference = lammps_reference(&s);
     if (reference > 0.0)
         printf("  LAMMPS on the same state: %.1f ns per particle-step (Debian lmp, serial "

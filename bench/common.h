@@ -1,5 +1,5 @@
 /* What the benchmarks share: status checks, a clock, resident-memory figures from /proc,
- * the CPU's name and a seeded random stream. */
+ * the CPU's name, the cores' speeds and a seeded random stream. */
 #ifndef GRAN_BENCH_COMMON_H
 #define GRAN_BENCH_COMMON_H
 
@@ -8,6 +8,9 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#if defined(__linux__) && defined(_GNU_SOURCE)
+#include <sched.h>
+#endif
 
 #include "gran.h"
 
@@ -59,6 +62,82 @@ static void cpu_model(char *out, size_t size) {
             break;
         }
     fclose(f);
+}
+
+/* The cores this process may run on, and how fast each does a fixed arithmetic loop
+   (about 50 ms), relative to the fastest: on a shared host one core can run far slower
+   than another for minutes, which bounds what a second thread can gain, and a 1-thread
+   run measures whichever core it was given. Linux only (the file that includes this one
+   defines _GNU_SOURCE first); elsewhere there are none. Returns how many there are. */
+#if defined(__linux__) && defined(_GNU_SOURCE)
+static volatile uint64_t core_loop_result; /* (so that the loop is not optimized away) */
+#endif
+enum { MOST_CORES = 64 };
+static inline int core_speeds(int cores[MOST_CORES], double speed[MOST_CORES]) {
+    int count = 0;
+#if defined(__linux__) && defined(_GNU_SOURCE)
+    cpu_set_t allowed;
+    if (sched_getaffinity(0, sizeof allowed, &allowed) != 0) return 0;
+    double fastest = 1e300;
+    for (int c = 0; c < CPU_SETSIZE && count < MOST_CORES; ++c) {
+        if (!CPU_ISSET(c, &allowed)) continue;
+        cpu_set_t one;
+        CPU_ZERO(&one);
+        CPU_SET(c, &one);
+        if (sched_setaffinity(0, sizeof one, &one) != 0) continue;
+        uint64_t x = (uint64_t)c + 1;
+        const double t0 = now();
+        for (long k = 0; k < 50000000L; ++k) x = x * 6364136223846793005ULL + 1442695040888963407ULL;
+        speed[count] = now() - t0; /* seconds, for now */
+        core_loop_result = x;
+        if (speed[count] < fastest) fastest = speed[count];
+        cores[count++] = c;
+    }
+    sched_setaffinity(0, sizeof allowed, &allowed);
+    for (int k = 0; k < count; ++k) speed[k] = fastest / speed[k];
+#else
+    (void)cores;
+    (void)speed;
+#endif
+    return count;
+}
+
+/* Prints the cores' speeds (see core_speeds()), measured now; returns the fastest core,
+   or -1 where none is known. */
+static inline int print_core_speeds(const char *when) {
+    int cores[MOST_CORES], best = -1;
+    double speed[MOST_CORES];
+    const int count = core_speeds(cores, speed);
+    if (count == 0) return -1;
+    printf("  core speeds %s (a fixed loop, relative to the fastest):", when);
+    for (int k = 0; k < count; ++k) {
+        printf(" cpu%d %.2f", cores[k], speed[k]);
+        if (best < 0 && speed[k] == 1.0) best = cores[k];
+    }
+    printf("\n");
+    return best;
+}
+
+/* Keeps this process (and the children it starts) on one core; false where it cannot. */
+static inline int pin_to_core(int core) {
+#if defined(__linux__) && defined(_GNU_SOURCE)
+    cpu_set_t one;
+    CPU_ZERO(&one);
+    CPU_SET(core, &one);
+    return core >= 0 && sched_setaffinity(0, sizeof one, &one) == 0;
+#else
+    (void)core;
+    return 0;
+#endif
+}
+
+/* The core the calling thread runs on, or -1 where that is not known. */
+static inline int current_core(void) {
+#if defined(__linux__) && defined(_GNU_SOURCE)
+    return sched_getcpu();
+#else
+    return -1;
+#endif
 }
 
 /* splitmix64, seeded, so that every run builds the same state. */

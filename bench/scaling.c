@@ -9,14 +9,15 @@
  * The bed stays at rest, so the neighbor list is built once, in the setup: the timed steps
  * are force evaluation and integration only. Each case runs in a child process of its
  * own, so that its memory figures do not depend on the cases before it; the cases run in
- * turn twice over, and each keeps its faster round.
+ * turn twice over, and each keeps its faster round. On one thread, all of them run on one
+ * core, the one that ran a fixed loop fastest at the start (on Linux; see common.h).
  * Targets, printed next to the figures and not enforced: the fastest-block cost varies by
  * at most 1.3x across N, and the peak memory stays at most 300 bytes per particle at 1M.
  *
  * GRAN_SCALING_MAX=N runs only the cases of at most N particles (e.g. 64000 for a quick
  * run). GRAN_BENCH_THREADS=T sets the threads inside each system, where the library
  * supports it. */
-#define _POSIX_C_SOURCE 200809L
+#define _GNU_SOURCE /* sched_setaffinity() (see common.h) */
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -346,6 +347,13 @@ int main(void) {
 #ifdef GRAN_HAVE_THREADS
     if (getenv("GRAN_BENCH_THREADS")) printf("threads: %s\n", getenv("GRAN_BENCH_THREADS"));
 #endif
+    /* On one thread, every case runs on the fastest core: cores of a shared host can run
+       at different speeds for minutes, and a ratio across N should not compare them. */
+    const char *threads_env = getenv("GRAN_BENCH_THREADS");
+    if (!threads_env || atoi(threads_env) <= 1) {
+        const int core = print_core_speeds("before");
+        if (pin_to_core(core)) printf("  every case runs on cpu%d\n", core);
+    }
 
     tile t;
     if (!load(&t)) {
