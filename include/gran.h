@@ -264,10 +264,11 @@ GRAN_API const char *gran_model_name(gran_model model);
  * Results are bit for bit the same for any thread count: each particle's force is
  * summed in an order fixed by the particles alone, each contact's history is written
  * by one thread, and no floating-point sum depends on scheduling. A thread that finishes
- * its share of the pair loop or of an integration pass takes work left by the others, so
- * that cores of unequal speed (a busy neighbour on a shared host, a hybrid CPU's small
- * cores) finish together; which thread does what then varies, the results do not. The
- * count is not part of a checkpoint: a loaded system starts with 1. A build without OpenMP accepts only 1.
+ * its share of a loop (the pair loop, an integration pass, the neighbor search) takes
+ * work left by the others, so that cores of unequal speed (a busy neighbour on a shared
+ * host, a hybrid CPU's small cores) finish together; which thread does what then varies,
+ * the results do not. The count is not part of a checkpoint: a loaded system starts
+ * with 1. A build without OpenMP accepts only 1.
  * Contact tracking (gran_track_contacts()) and the setup evaluation of a gran_step() call
  * run their pair loop on one thread, in the same order.
  * @param[in,out] sys      The system.

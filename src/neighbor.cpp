@@ -341,10 +341,10 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     const SearchBins values = bin_values(p, bins, spare_xhold_);
 
     // The rows are searched in contiguous parts, four per thread, which the threads take
-    // as they finish (for_pieces()), so that a slower core searches fewer. The new list is written
-    // into the spare arrays, which stay mapped from build to build (in a VM a page fault
-    // costs more than copying the page): each part into a region placed where its rows
-    // were in the last list, with a margin, and the regions are then closed up in place.
+    // as they finish (for_pieces()), so that a slower core searches fewer. The new list is
+    // written into the spare arrays, which stay mapped from build to build (in a VM a page
+    // fault costs more than copying the page): each part into a region placed where its
+    // rows were in the last list, with a margin, and the regions are then closed up in place.
     const RowBlocks blocks(n);
     struct alignas(64) Part { // on lines of its own, as each thread writes its part at every row
         PartRows rows;

@@ -89,7 +89,8 @@ void for_phases(size_t threads, size_t phases, const Items &items, const Weight 
     if (threads > 1 && most > 1) {
         std::exception_ptr failure;
         // A thread's claim is set when it starts a phase; until then it is empty, as every
-        // claim is at the end of a phase.
+        // claim is at the end of a phase. (16 KB of the caller's stack, so that stepping
+        // does not allocate.)
         Claim claims[kMaxThreads];
         for (size_t t = 0; t < std::min(threads, kMaxThreads); ++t) claims[t].set(0, 0);
 #pragma omp parallel num_threads(static_cast<int>(threads))

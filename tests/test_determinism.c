@@ -3,7 +3,9 @@
  * checkpoint (positions, velocities, forces, contact history, neighbor list). The systems
  * are dense enough that the pair loop's blocks and their spills are all exercised, and
  * each contact law, periodic images, frozen particles, walls and the energy budget's
- * tracking are covered. */
+ * tracking are covered. Threads that finish take pieces of work left by the others
+ * (parallel.hpp), so which thread does what varies from run to run, the more so with more
+ * threads than cores, as 3 and 4 are on a 2-core machine. */
 #include "support.h"
 
 enum { NX = 24, NY = 12, NZ = 12, PARTICLES = NX * NY * NZ, MAX_THREADS = 4 };
