@@ -8,9 +8,10 @@
  * gran/hooke/history and gran/hertz/history on 1 and 2 threads, and with contact
  * tracking, and prints ns per particle-step, the share of neighbor-list builds, the
  * 1-thread profile and peak memory per particle, the cores' speeds before and after (on
- * a shared host one core can run far slower than another), and the time LAMMPS takes
- * for the same steps of the same state when `lmp` is installed (set
- * GRAN_BENCH_NO_LAMMPS=1 to skip it, e.g. under a profiler). */
+ * a shared host one core can run far slower than another; 1-thread runs and LAMMPS run
+ * on the core that was fastest at the start), and the time LAMMPS takes for the same
+ * steps of the same state when `lmp` is installed (set GRAN_BENCH_NO_LAMMPS=1 to skip
+ * it, e.g. under a profiler). */
 #define _GNU_SOURCE /* sched_setaffinity() and sched_getcpu() (see common.h) */
 #include <math.h>
 #include <stdint.h>
@@ -262,7 +263,12 @@ typedef struct {
    the freed memory of earlier ones). With tracking, contact tracking is on. Each
    gran_step call takes per_call steps (a divisor of 100): a code coupled to another
    solver takes one at a time. */
+/* The core that 1-thread runs and LAMMPS run on: the fastest when the benchmark starts,
+   so that "one core" means the same core for every 1-thread figure; -1 for any. */
+static int one_core = -1;
+
 static timing timed_run(const state *s, gran_model model, int threads, int tracking, int memory, int per_call) {
+    if (threads == 1) pin_to_core(one_core);
     const double baseline = proc_status_bytes("VmRSS:");
     gran_system *sys = make_chute(s, 26.0, 1e-4, 50.0, model);
     const double n = (double)s->n;
@@ -295,6 +301,7 @@ static timing timed_run(const state *s, gran_model model, int threads, int track
     t.neighbors = (double)gran_neighbor_count(sys) / n;
     if (memory) t.peak = (proc_status_bytes("VmHWM:") - baseline) / n;
     gran_destroy(sys);
+    unpin();
     return t;
 }
 
@@ -317,7 +324,8 @@ int main(void) {
     char cpu[128];
     cpu_model(cpu, sizeof cpu);
     printf("chute flow, %zu particles, %d steps timed, %s\n", s.n, TIMED_STEPS, cpu);
-    print_core_speeds("before");
+    one_core = print_core_speeds("before");
+    if (one_core >= 0) printf("  1-thread runs and LAMMPS run on cpu%d, the fastest core\n", one_core);
     printf("  %-20s %7s %12s %14s %14s %11s %12s %6s\n", "pair style", "threads", "ns/p-step",
            "fastest block", "neighbor time", "contacts/p", "neighbors/p", "core");
     const timing hooke1 = timed_run(&s, GRAN_HOOKE_HISTORY, 1, 0, 1, 100);
@@ -341,7 +349,9 @@ int main(void) {
            hooke1.parts[0], hooke1.parts[1], hooke1.parts[2], hooke1.parts[3]);
     printf("  peak bytes per particle %.0f (timed steps, gran/hooke/history, 1 thread)\n", hooke1.peak);
     print_core_speeds("after");
+    pin_to_core(one_core);
     const double reference = lammps_reference(&s);
+    unpin();
     if (reference > 0.0)
         printf("  LAMMPS on the same state: %.1f ns per particle-step (Debian lmp, serial "
                "gran/hooke/history); LAMMPS / libgran on 1 thread %.2f (over all blocks)\n",

@@ -118,16 +118,33 @@ static inline int print_core_speeds(const char *when) {
     return best;
 }
 
-/* Keeps this process (and the children it starts) on one core; false where it cannot. */
+/* Keeps this process (and the children it starts) on one core, until unpin(); false
+   where it cannot. */
+#if defined(__linux__) && defined(_GNU_SOURCE)
+static cpu_set_t cores_before_pin;
+static int pinned;
+#endif
 static inline int pin_to_core(int core) {
 #if defined(__linux__) && defined(_GNU_SOURCE)
+    if (core < 0) return 0;
+    if (!pinned && sched_getaffinity(0, sizeof cores_before_pin, &cores_before_pin) != 0) return 0;
     cpu_set_t one;
     CPU_ZERO(&one);
     CPU_SET(core, &one);
-    return core >= 0 && sched_setaffinity(0, sizeof one, &one) == 0;
+    if (sched_setaffinity(0, sizeof one, &one) != 0) return 0;
+    pinned = 1;
+    return 1;
 #else
     (void)core;
     return 0;
+#endif
+}
+
+/* Lets this process run on the cores it had before pin_to_core() again. */
+static inline void unpin(void) {
+#if defined(__linux__) && defined(_GNU_SOURCE)
+    if (pinned) sched_setaffinity(0, sizeof cores_before_pin, &cores_before_pin);
+    pinned = 0;
 #endif
 }
 
