@@ -105,17 +105,18 @@ static inline int core_speeds(int cores[MOST_CORES], double speed[MOST_CORES]) {
 /* Prints the cores' speeds (see core_speeds()), measured now; returns the fastest core,
    or -1 where none is known. */
 static inline int print_core_speeds(const char *when) {
-    int cores[MOST_CORES], best = -1;
+    int cores[MOST_CORES];
     double speed[MOST_CORES];
     const int count = core_speeds(cores, speed);
     if (count == 0) return -1;
     printf("  core speeds %s (a fixed loop, relative to the fastest):", when);
+    int fastest = 0;
     for (int k = 0; k < count; ++k) {
         printf(" cpu%d %.2f", cores[k], speed[k]);
-        if (best < 0 && speed[k] == 1.0) best = cores[k];
+        if (speed[k] > speed[fastest]) fastest = k;
     }
     printf("\n");
-    return best;
+    return cores[fastest];
 }
 
 /* Keeps this process (and the children it starts) on one core, until unpin(); false

@@ -99,10 +99,10 @@ private:
         return p.size();
     }
 
-    // pass(arrays, begin, end, limit, next) over chunks of the particles on up to threads
-    // threads, returning the largest next_drift_sq() of its chunk and its drift's box in
-    // next, which counts those over limit; the first unstable particle is searched for
-    // only in chunks that have one.
+    // pass(arrays, begin, end, limit, next) over pieces of the particles on up to threads
+    // threads (see for_pieces()), returning the largest next_drift_sq() of its piece and
+    // its drift's box in next, which counts those over limit; the first unstable particle
+    // is searched for only in pieces that have one.
     template <class Pass> Next checked(Particles &p, double max_drift, size_t threads, const Pass &pass) const {
         std::array<size_t, kMaxThreads> unstable;
         std::array<double, kMaxThreads> farthest{};

@@ -322,10 +322,11 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
     scratch.contacts.assign(count, 0);
     if (saved || Track) threads = 1;
     const bool equal = all_equal(p.radius.data(), p.size());
-    // Each thread takes a phase's blocks of one contiguous range of rows, so that the
-    // particles' lines stay in its core's cache; the ranges hold like numbers of listed
-    // pairs, as dense and dilute regions cost differently. Phase p has blocks 2k + p.
-    // (Ranges split over all blocks could give one thread a block more in each phase.)
+    // Each thread starts on a phase's blocks of one contiguous range of rows, so that the
+    // particles' lines stay in its core's cache, and then takes blocks left of the others'
+    // (see for_phases()); the ranges hold like numbers of listed pairs, as dense and dilute
+    // regions cost differently. Phase p has blocks 2k + p. (Ranges split over all blocks
+    // could give one thread a block more in each phase.)
     const auto phase_blocks = [count](size_t phase) { return (count + 1 - phase) / 2; };
     for (size_t phase = 0; phase < 2; ++phase) {
         std::vector<size_t> &before = scratch.pairs_before[phase];
