@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <utility>
 
@@ -261,6 +262,37 @@ size_t search_row(const Particles &p, const Grid &g, const Bins &bins, const Sea
     return touching;
 }
 
+// Rows this far apart are searched to estimate where each row's pairs begin in a new
+// list whose rows have changed (see build()).
+constexpr size_t kSampleStride = 16;
+
+// The expected offsets of rows 0, kSampleStride, 2 kSampleStride, ..., and of row n
+// last: the first row of each stride is searched, and its pairs stand for each row's.
+std::vector<size_t> sample_rows(const Particles &p, const Grid &g, const Bins &bins, const SearchBins &values,
+                                const double (*shift)[3], double skin, size_t threads) {
+    const size_t n = p.size(), strides = (n + kSampleStride - 1) / kSampleStride;
+    std::vector<size_t> offset(strides + 1, 0);
+    for_pieces(threads, strides, [&](size_t, size_t first, size_t last) {
+        std::vector<uint32_t> row;
+        Stencil stencil;
+        for (size_t s = first; s < last; ++s) {
+            row.clear();
+            search_row(p, g, bins, values, shift, skin, static_cast<uint32_t>(s * kSampleStride), stencil, row);
+            offset[s + 1] = row.size() * std::min(kSampleStride, n - s * kSampleStride);
+        }
+    });
+    for (size_t s = 0; s < strides; ++s) offset[s + 1] += offset[s];
+    return offset;
+}
+
+// The expected offset of a row of n, from sample_rows()'s: in proportion between samples.
+size_t sampled_offset(const std::vector<size_t> &offset, size_t n, size_t row) {
+    const size_t s = row / kSampleStride;
+    if (s + 1 >= offset.size()) return offset.back();
+    const size_t len = std::min(kSampleStride, n - s * kSampleStride);
+    return offset[s] + (offset[s + 1] - offset[s]) * (row - s * kSampleStride) / len;
+}
+
 } // namespace
 
 std::vector<uint32_t> NeighborList::cell_order(const Particles &p, const Box &box) {
@@ -314,7 +346,6 @@ void NeighborList::release(const Particles &p) {
             const double sign = a < b ? 1.0 : -1.0;
             carried_.push_back({std::min(a, b), std::max(a, b), {sign * s[0], sign * s[1], sign * s[2]}});
         }
-    if (!entry_.empty()) size_hint_ = entry_.size();
     retire(entry_, spare_entry_);
     retire(slot_, spare_slot_);
     retire(row_start_, spare_start_);
@@ -335,10 +366,12 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
         for (int a = 0; a < 3; ++a) shift_[code][a] = s[a] == 0 ? 0.0 : s[a] * box.length(a);
     }
     const Grid g = make_grid(p, box, skin);
-    const Bins bins(p, g, false);
+    // (freed after the search, before the list's arrays are completed and the history
+    // pools reserved, so that they are not part of the build's peak)
+    std::optional<Bins> bins(std::in_place, p, g, false);
     // (the positions in bin order borrow the storage of the next held positions, which
     // are written after the search: a build then needs no more memory than before)
-    const SearchBins values = bin_values(p, bins, spare_xhold_);
+    const SearchBins values = bin_values(p, *bins, spare_xhold_);
 
     // The rows are searched in contiguous parts, four per thread, which the threads take
     // as they finish (for_pieces()), so that a slower core searches fewer. The new list is
@@ -353,11 +386,16 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     };
     const size_t part_count = std::max<size_t>(1, std::min(threads > 1 ? 4 * threads : 1, blocks.count()));
     std::vector<Part> parts(part_count);
+    // Where each row's pairs are expected to begin: where they began in the last list, or,
+    // when the rows have changed (the first build, a reordering, particles added or
+    // removed), as a sample of the rows finds them.
     const bool same_rows = row_start_.size() == n + 1;
-    const size_t last_size = same_rows ? entry_.size() : size_hint_;
+    const std::vector<size_t> sampled =
+        same_rows ? std::vector<size_t>() : sample_rows(p, g, *bins, values, shift_, skin, threads);
     const auto last_offset = [&](size_t row) {
-        return same_rows ? size_t(row_start_[row]) : n ? last_size * row / n : 0;
+        return same_rows ? size_t(row_start_[row]) : sampled_offset(sampled, n, row);
     };
+    const size_t last_size = last_offset(n);
     // The parts hold like shares of the work, as the last list's pairs and one per row
     // estimate it: rows in a dense region search more candidates.
     const auto work_before = [&](size_t row) { return double(last_offset(row) + row); };
@@ -386,7 +424,7 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
             for (size_t i = part_start[k]; i < part_start[k + 1]; ++i) {
                 row.clear();
                 part.touching[blocks.of(i)] +=
-                    search_row(p, g, bins, values, shift_, skin, static_cast<uint32_t>(i), stencil, row);
+                    search_row(p, g, *bins, values, shift_, skin, static_cast<uint32_t>(i), stencil, row);
                 start[i + 1] = static_cast<uint32_t>(row.size());
                 const auto [entry, slot] = part.rows.place(row.size());
                 std::copy(row.begin(), row.end(), entry);
@@ -403,6 +441,7 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
             }
         }
     }, 1);
+    bins.reset();
     uint64_t total = 0;
     for (size_t i = 0; i < n; ++i) {
         total += start[i + 1];
@@ -474,7 +513,6 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
         for (const Part &part : parts)
             for (const auto &[block, s] : part.vanished) pools[block].give(s);
     }
-    size_hint_ = entry.size();
     row_start_.swap(start);
     entry_.swap(entry);
     slot_.swap(slot);

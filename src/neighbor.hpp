@@ -210,7 +210,6 @@ private:
     bool malformed_history_ = false; // a checkpoint's history did not fit its list
     std::vector<double> xhold_;    // positions at the last build
     std::vector<CarriedHistory> carried_;
-    size_t size_hint_ = 0; // the size of the last list, to reserve for the next
     // Storage for the next build, kept mapped (see build()); the contents do not matter.
     std::vector<uint32_t> spare_start_, spare_entry_, spare_slot_;
     std::vector<double> spare_xhold_;
