@@ -134,7 +134,8 @@ template <bool Track>
 
 // Touching pairs gathered into vector lanes, evaluated together by contact_lanes()
 // when the batch is full, and then added to the particles in the order they came.
-template <gran_model M>
+// With Equal, all particles have the radius of the first (see block_pairs()).
+template <gran_model M, bool Equal>
 class LaneBatch {
 public:
     LaneBatch(const PairArrays &a, const KernelParams &kp, const BlockOutput &out) : a_(a), kp_(kp), out_(out) {}
@@ -158,6 +159,10 @@ public:
         __builtin_prefetch(&a_.w[j3]);
         __builtin_prefetch(&a_.f[j3], 1);
         __builtin_prefetch(&a_.t[j3], 1);
+        // (at a million particles, the partner's mass and radius were the loads that
+        // waited longest in gather())
+        __builtin_prefetch(&a_.mass[partner_[l]]);
+        if constexpr (!Equal) __builtin_prefetch(&a_.radius[partner_[l]]);
         if (n_ == ContactLanes::kLanes) flush();
     }
 
@@ -194,8 +199,8 @@ private:
             b.wi[k][l] = a_.w[3 * i + k];
             b.wj[k][l] = a_.w[3 * j + k];
         }
-        b.radi[l] = a_.radius[i];
-        b.radj[l] = a_.radius[j];
+        b.radi[l] = Equal ? a_.radius[0] : a_.radius[i];
+        b.radj[l] = Equal ? a_.radius[0] : a_.radius[j];
         b.mass_i[l] = a_.mass[i];
         b.mass_j[l] = a_.mass[j];
         b.frozen_i[l] = a_.frozen[i];
@@ -264,7 +269,7 @@ inline size_t block_pairs(const PairArrays &a, const KernelParams kp, size_t beg
         radsum = Equal ? equal_sum : radius[i] + radius[NeighborList::partner(entries[e])];
         return pair_separation(x, shift, i, entries[e], del);
     };
-    LaneBatch<M> batch(a, kp, out);
+    LaneBatch<M, Equal> batch(a, kp, out);
     size_t contacts = 0, i = begin; // the row of entry e (of entry first - 1 between windows)
     uint32_t starts[kWindow], found[kWindow], found_row[kWindow];
     for (size_t first = row_start[begin]; first < row_start[end]; first += kWindow) {
