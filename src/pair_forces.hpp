@@ -11,6 +11,7 @@
 #include <cstddef>
 #include <algorithm>
 #include <cstdint>
+#include <thread>
 #include <vector>
 
 #include "contact.hpp"
@@ -311,7 +312,20 @@ struct PairScratch {
     std::vector<std::vector<Spill>> spills; // one per block
     std::vector<size_t> contacts;           // one per block
     std::vector<size_t> pairs_before[2];    // per phase, the listed pairs of its blocks before each
+    std::vector<unsigned char> done;        // one per block, set (atomically) once it is evaluated
 };
+
+// Wait until a block's flag is set (see pair_forces()). Its thread is running it. The
+// wait spins a while, then yields the core, which the thread waited for may need when
+// there are more threads than cores.
+inline void wait_done(const unsigned char &flag) {
+    for (unsigned spins = 0; !__atomic_load_n(&flag, __ATOMIC_ACQUIRE); ++spins) {
+        if (spins >= 4096) std::this_thread::yield();
+#if defined(__x86_64__) || defined(__i386__)
+        else __builtin_ia32_pause();
+#endif
+    }
+}
 
 // Forces and torques of all particles from zero: all rows, in the blocks' fixed order
 // (see the top of this file), on up to threads threads; returns the number of contacts. Saving history or tracking contacts runs on
@@ -325,6 +339,7 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
     const size_t count = blocks.count();
     scratch.spills.resize(count);
     scratch.contacts.assign(count, 0);
+    scratch.done.assign(count, 0);
     if (saved || Track) threads = 1;
     const bool equal = all_equal(p.radius.data(), p.size());
     // Each thread starts on a phase's blocks of one contiguous range of rows, so that the
@@ -341,9 +356,22 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
             before[k + 1] = before[k] + list.row_starts()[blocks.end(b)] - list.row_starts()[blocks.begin(b)];
         }
     }
-    for_phases(threads, 2, phase_blocks, [&](size_t phase, size_t k) { return scratch.pairs_before[phase][k]; }, 1,
-               [&](size_t phase, size_t, size_t first, size_t last) {
+    // An odd block adds to the forces of its own particles and the next block's, which
+    // the even blocks on either side add to too: it runs once they are done (its
+    // thread waits, if need be, rather than all threads at the end of the first phase).
+    // Each particle's sum is then formed in the same order for any thread count.
+    for_phases<2>(threads, phase_blocks, [&](size_t phase, size_t k) { return scratch.pairs_before[phase][k]; }, 1,
+                  [&](size_t phase, size_t, size_t first, size_t last) {
         for (size_t b = 2 * first + phase; b < 2 * last + phase; b += 2) {
+            if (phase == 1) {
+                wait_done(scratch.done[b - 1]);
+                if (b + 1 < count) wait_done(scratch.done[b + 1]);
+            }
+            // done however the block ends (a waiter must not wait for a block that threw)
+            struct Done {
+                unsigned char &flag;
+                ~Done() { __atomic_store_n(&flag, 1, __ATOMIC_RELEASE); }
+            } mark{scratch.done[b]};
             scratch.spills[b].clear();
             const size_t reach = blocks.end(std::min(b + 1, count - 1));
             // Even blocks are the first to write their own particles and the next

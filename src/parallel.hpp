@@ -63,12 +63,15 @@ struct alignas(64) Claim {
     }
 };
 
-// Call body(phase, t, begin, end) for each phase in turn, over pieces of [0, items(phase))
-// of up to grain items, on up to threads threads, or for all of each on the calling
-// thread when threads <= 1 (no OpenMP team is then started at all). A phase begins once
-// every thread has done the one before; one team serves all phases, as starting one
-// costs several microseconds. Once a body has thrown, the phases left are not run, and
-// the first exception is rethrown.
+// Call body(phase, t, begin, end) for each of Phases phases in turn, over pieces of
+// [0, items(phase)) of up to grain items, on up to threads threads, or for all of each
+// on the calling thread when threads <= 1 (no OpenMP team is then started at all). One
+// team serves all phases, as starting one costs several microseconds, and no barrier
+// parts them: a thread goes on to the next phase once every item of this one has been
+// taken, while others may still be running theirs. A body that needs items of an
+// earlier phase done must wait for them itself (see pair_forces()); they are then
+// running, or done, or the phase has thrown. Once a body has thrown, threads start no
+// further phase, and the first exception is rethrown.
 //
 // Each thread t has a contiguous chunk of the items, balanced by weight(phase, k), the
 // cumulative cost of the phase's items [0, k), and takes its pieces first; once it is
@@ -77,57 +80,51 @@ struct alignas(64) Claim {
 // in pairs (0 and 1, 2 and 3, ...) whose chunks are adjacent: the first takes its pieces
 // from the front, the second from the back, and each goes on into its partner's chunk
 // from the same side, so that the pair meets at one item and each thread's items stay
-// contiguous, mostly the ones its cache holds from the step before. body may be called
-// many times per thread and phase, with any piece: what it computes must not depend on
-// who takes which. Items are numbered below 2^32 (see Claim).
-template <class Body, class Items, class Weight>
-void for_phases(size_t threads, size_t phases, const Items &items, const Weight &weight, size_t grain,
-                Body &&body) {
+// contiguous, mostly the ones its cache holds from the step before. The chunks are
+// those of the threads asked for: should the team have fewer (a nested region), its
+// threads take the missing ones' pieces too. body may be called many times per thread
+// and phase, with any piece: what it computes must not depend on who takes which.
+// Items are numbered below 2^32 (see Claim).
+template <size_t Phases, class Body, class Items, class Weight>
+void for_phases(size_t threads, const Items &items, const Weight &weight, size_t grain, Body &&body) {
 #ifdef _OPENMP
     size_t most = 0;
-    for (size_t phase = 0; phase < phases; ++phase) most = std::max(most, size_t(items(phase)));
+    for (size_t phase = 0; phase < Phases; ++phase) most = std::max(most, size_t(items(phase)));
     if (threads > 1 && most > 1) {
+        const size_t chunks = std::min(threads, kMaxThreads);
+        // (16 KB of the caller's stack per phase, so that stepping does not allocate)
+        Claim claims[Phases][kMaxThreads];
+        for (size_t phase = 0; phase < Phases; ++phase) {
+            const size_t n = items(phase);
+            const auto cost = [&](size_t k) { return weight(phase, k); };
+            const double total = static_cast<double>(cost(n));
+            for (size_t t = 0, begin = 0; t < chunks; ++t) {
+                const size_t end = t + 1 == chunks ? n : split_at(n, total * double(t + 1) / double(chunks), cost);
+                claims[phase][t].set(begin, std::max(begin, end));
+                begin = std::max(begin, end);
+            }
+        }
         std::exception_ptr failure;
-        // A thread's claim is set when it starts a phase; until then it is empty, as every
-        // claim is at the end of a phase. (16 KB of the caller's stack, so that stepping
-        // does not allocate.)
-        Claim claims[kMaxThreads];
-        for (size_t t = 0; t < std::min(threads, kMaxThreads); ++t) claims[t].set(0, 0);
-#pragma omp parallel num_threads(static_cast<int>(threads))
+        std::atomic<bool> failed{false};
+#pragma omp parallel num_threads(static_cast<int>(chunks))
         {
             const size_t t = static_cast<size_t>(omp_get_thread_num());
-            const size_t count = static_cast<size_t>(omp_get_num_threads());
             const bool front = t % 2 == 0;
             const size_t partner = t ^ 1;
-            for (size_t phase = 0; phase < phases; ++phase) {
-                const size_t n = items(phase);
-                const auto cost = [&](size_t k) { return weight(phase, k); };
-                const double total = static_cast<double>(cost(n));
-                const size_t begin = t == 0 ? 0 : split_at(n, total * double(t) / double(count), cost);
-                const size_t end = t + 1 == count ? n : split_at(n, total * double(t + 1) / double(count), cost);
-                bool failed = false;
-                if (phase > 0) {
+            for (size_t phase = 0; phase < Phases && !failed.load(std::memory_order_relaxed); ++phase) try {
+                    const auto take_all = [&](size_t owner) {
+                        size_t first, last;
+                        while (claims[phase][owner].take(front, grain, first, last)) body(phase, t, first, last);
+                    };
+                    take_all(t);
+                    if (partner < chunks) take_all(partner);
+                    for (size_t k = 1; k < chunks; ++k)
+                        if ((t + k) % chunks != partner) take_all((t + k) % chunks);
+                } catch (...) {
 #pragma omp critical(gran_failure)
-                    failed = bool(failure);
+                    if (!failure) failure = std::current_exception();
+                    failed.store(true, std::memory_order_relaxed);
                 }
-                if (!failed) try {
-                        claims[t].set(begin, end);
-                        const auto take_all = [&](size_t owner) {
-                            size_t first, last;
-                            while (claims[owner].take(front, grain, first, last)) body(phase, t, first, last);
-                        };
-                        take_all(t);
-                        if (partner < count) take_all(partner);
-                        for (size_t k = 1; k < count; ++k)
-                            if ((t + k) % count != partner) take_all((t + k) % count);
-                    } catch (...) {
-#pragma omp critical(gran_failure)
-                        if (!failure) failure = std::current_exception();
-                    }
-                if (phase + 1 < phases) {
-#pragma omp barrier
-                }
-            }
         }
         if (failure) std::rethrow_exception(failure);
         return;
@@ -136,7 +133,7 @@ void for_phases(size_t threads, size_t phases, const Items &items, const Weight 
     (void)threads;
     (void)weight;
     (void)grain;
-    for (size_t phase = 0; phase < phases; ++phase) body(phase, size_t(0), size_t(0), size_t(items(phase)));
+    for (size_t phase = 0; phase < Phases; ++phase) body(phase, size_t(0), size_t(0), size_t(items(phase)));
 }
 
 // Call body(t, begin, end) for pieces of [0, n), each thread taking those of its own
@@ -145,8 +142,8 @@ void for_phases(size_t threads, size_t phases, const Items &items, const Weight 
 // (the last of a chunk excepted).
 template <class Body> void for_pieces(size_t threads, size_t n, Body &&body, size_t least = 1024) {
     const size_t grain = std::max<size_t>(least, n / (32 * std::max<size_t>(threads, 1)));
-    for_phases(
-        threads, 1, [n](size_t) { return n; }, [](size_t, size_t k) { return k; }, grain,
+    for_phases<1>(
+        threads, [n](size_t) { return n; }, [](size_t, size_t k) { return k; }, grain,
         [&](size_t, size_t t, size_t begin, size_t end) { body(t, begin, end); });
 }
 

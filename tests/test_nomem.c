@@ -11,18 +11,21 @@ typedef gran_status (*operation)(gran_system *sys);
 
 enum { N = 400 };
 
-static gran_system *scene(void) {
-    static const double lo[3] = {0, 0, 0}, hi[3] = {10, 10, 10};
+/* n particles falling into a box of side l onto a floor, with contact tracking. */
+static gran_system *falling(size_t n, double l, int tracking) {
+    const double lo[3] = {0, 0, 0}, hi[3] = {l, l, 10};
     static const int periodic[3] = {1, 1, 0};
     gran_system *sys = make_system(lo, hi, periodic, 1e-4, GRAN_HOOKE_HISTORY, 2e5, 50, 0.5, 1);
     const double g[3] = {0, 0, -1}, v[3] = {0.2, 0.0, -1.0};
     assert_ok(gran_set_gravity(sys, g), sys);
     assert_ok(gran_add_wall_plane(sys, 2, 0.0, 1, NULL), sys);
-    assert_ok(gran_insert_random(sys, lo, hi, N, 0.4, 0.5, 1.0, v, 3, NULL, NULL), sys);
-    assert_ok(gran_track_contacts(sys, 1), sys);
+    assert_ok(gran_insert_random(sys, lo, hi, n, 0.4, 0.5, 1.0, v, 3, NULL, NULL), sys);
+    assert_ok(gran_track_contacts(sys, tracking), sys);
     assert_ok(gran_step(sys, 300), sys); /* contacts and history exist */
     return sys;
 }
+
+static gran_system *scene(void) { return falling(N, 10, 1); }
 
 static gran_status add_some(gran_system *sys) {
     const double x[6] = {1, 1, 9, 3, 3, 9}, r[2] = {0.3, 0.3}, rho[2] = {1, 1};
@@ -120,14 +123,17 @@ static void test_setters_all_or_nothing(void **state) {
 /* gran_step may run out in its setup (then nothing changed) or mid-step while the
  * neighbor list is rebuilt (then the steps before are kept, and the next call starts with
  * a setup). Either way it returns GRAN_ERR_NOMEM and the system goes on stepping. */
-static void test_step_runs_out(void **state) {
-    (void)state;
+static void step_runs_out(int threads) {
     long failures = 0;
-    for (long k = 0;; k += 1 + k / 4) {
-        gran_system *sys = scene();
+    /* on threads, every allocation in turn, so that some fail in the other thread */
+    for (long k = 0;; k += threads > 1 ? 1 : 1 + k / 4) {
+        /* on threads, enough particles for several blocks of the pair loop, and no
+           tracking, which runs it on one thread */
+        gran_system *sys = threads > 1 ? falling(3000, 24, 0) : scene();
         assert_ok(gran_set_skin(sys, 0.05), sys); /* a setup, and rebuilds soon */
+        assert_ok(gran_set_threads(sys, threads), sys);
         nomem_fail_after(k);
-        const gran_status st = gran_step(sys, 200);
+        const gran_status st = gran_step(sys, threads > 1 ? 50 : 200);
         nomem_fail_after(-1);
         if (st == GRAN_OK) {
             gran_destroy(sys);
@@ -137,14 +143,36 @@ static void test_step_runs_out(void **state) {
             fail_msg("gran_step with allocation %ld failing returned %s: %s", k,
                      gran_status_string(st), gran_last_error(sys));
         ++failures;
-        gran_energy e;
         assert_ok(gran_step(sys, 200), sys);
-        assert_ok(gran_get_energy_budget(sys, &e), sys);
-        assert_true(fabs(e.balance_error) <= 1e-6 * fmax(fabs(e.initial), fabs(e.gravitational)) + 1e-9);
+        if (threads == 1) { /* the budget needs contact tracking */
+            gran_energy e;
+            assert_ok(gran_get_energy_budget(sys, &e), sys);
+            assert_true(fabs(e.balance_error) <= 1e-6 * fmax(fabs(e.initial), fabs(e.gravitational)) + 1e-9);
+        } else {
+            double translational, rotational;
+            assert_ok(gran_get_energy(sys, &translational, &rotational), sys);
+            assert_true(isfinite(translational) && isfinite(rotational) && translational > 0.0);
+        }
         gran_destroy(sys);
     }
-    print_message("gran_step: %ld allocation failures, each survived\n", failures);
+    print_message("gran_step on %d threads: %ld allocation failures, each survived\n", threads, failures);
     assert_true(failures > 0);
+}
+
+static void test_step_runs_out(void **state) {
+    (void)state;
+    step_runs_out(1);
+}
+
+/* The same on 2 threads, where an allocation can fail in either thread (about a third
+ * of them fail in the other thread, in its parts of the neighbor search). */
+static void test_threaded_step_runs_out(void **state) {
+    (void)state;
+    gran_system *probe = scene();
+    const gran_status st = gran_set_threads(probe, 2);
+    gran_destroy(probe);
+    if (st == GRAN_ERR_RANGE) skip(); /* a build without OpenMP */
+    step_runs_out(2);
 }
 
 int main(void) {
@@ -161,6 +189,7 @@ int main(void) {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_setters_all_or_nothing),
         cmocka_unit_test(test_step_runs_out),
+        cmocka_unit_test(test_threaded_step_runs_out),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
