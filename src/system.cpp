@@ -253,11 +253,15 @@ void System::rebuild_neighbors(bool reorder) {
     for_pieces(threads_, p_.size(), [&](size_t t, size_t begin, size_t end) {
         double *x = p_.x.data();
         int32_t *image = p_.image.data();
+        // (in a local: largest[t] shares a line with the other threads', and on 2 threads
+        // the loop took 3.6 times as long as on one while each wrote it per coordinate)
+        double piece = 0.0;
         for (size_t i = begin; i < end; ++i)
             for (int a = 0; a < 3; ++a) {
                 box_.wrap(a, x[3 * i + a], image[3 * i + a]);
-                largest[t] = std::max(largest[t], std::fabs(x[3 * i + a]));
+                piece = std::max(piece, std::fabs(x[3 * i + a]));
             }
+        largest[t] = std::max(largest[t], piece);
     });
     if (reorder) {
         // particles in cell order, for locality in the search and the force loop;
