@@ -1,11 +1,12 @@
 // The loop over listed pairs that applies the contact law to the touching ones.
 //
 // Rows (particles in storage order) are split into blocks whose size depends only on
-// the number of particles. Even blocks are evaluated first, in parallel, then odd
-// ones. A block writes forces to its own particles and the next block's; the share of
-// a partner further on (rare: storage is in spatial order) is spilled and applied
-// after all blocks, in block order. Each particle's force is thus summed in the same
-// order for any thread count, and each pair's history is written by its row's block.
+// the number of particles. Even blocks are evaluated in parallel, and each odd one
+// once the even blocks on either side are done. A block writes forces to its own
+// particles and the next block's; the share of a partner further on (rare: storage is
+// in spatial order) is spilled and applied after all blocks, in block order. Each
+// particle's force is thus summed in the same order for any thread count, and each
+// pair's history is written by its row's block.
 #pragma once
 
 #include <cstddef>
