@@ -253,8 +253,8 @@ void System::rebuild_neighbors(bool reorder) {
     for_pieces(threads_, p_.size(), [&](size_t t, size_t begin, size_t end) {
         double *x = p_.x.data();
         int32_t *image = p_.image.data();
-        // (in a local: largest[t] shares a line with the other threads', and on 2 threads
-        // the loop took 3.6 times as long as on one while each wrote it per coordinate)
+        // (in a local: largest[t] shares a line with the other threads', and while each
+        // wrote it per coordinate the loop took longer on 2 threads than on one)
         double piece = 0.0;
         for (size_t i = begin; i < end; ++i)
             for (int a = 0; a < 3; ++a) {
