@@ -349,7 +349,7 @@ void NeighborList::release(const Particles &p) {
     retire(entry_, spare_entry_);
     retire(slot_, spare_slot_);
     retire(row_start_, spare_start_);
-    retire(xhold_, spare_xhold_);
+    xhold_.clear(); // (its storage is kept, for the positions in bin order)
     std::vector<HistoryPool>().swap(pools_);
 }
 
@@ -369,9 +369,18 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     // (freed after the search, before the list's arrays are completed and the history
     // pools reserved, so that they are not part of the build's peak)
     std::optional<Bins> bins(std::in_place, p, g, false);
-    // (the positions in bin order borrow the storage of the next held positions, which
-    // are written after the search: a build then needs no more memory than before)
-    const SearchBins values = bin_values(p, *bins, spare_xhold_);
+    // The positions in bin order borrow the held positions' storage: the comparison with
+    // them is made before a build, and they are written again once nothing can fail. A
+    // build that fails leaves none (the call that failed sets up again anyway), so that
+    // a list never holds positions other than those it was built at.
+    struct Held {
+        std::vector<double> &x;
+        bool written = false;
+        ~Held() {
+            if (!written) x.clear();
+        }
+    } held{xhold_};
+    const SearchBins values = bin_values(p, *bins, xhold_);
 
     // The rows are searched in contiguous parts, four per thread, which the threads take
     // as they finish (for_pieces()), so that a slower core searches fewer. The new list is
@@ -501,11 +510,6 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
                 }
         }
     }
-    std::vector<double> &xhold = spare_xhold_;
-    xhold.resize(p.x.size());
-    for_pieces(threads, n, [&](size_t, size_t begin, size_t end) {
-        std::copy(p.x.begin() + 3 * begin, p.x.begin() + 3 * end, xhold.begin() + 3 * begin);
-    });
 
     // nothing below can fail
     if (merge) {
@@ -518,7 +522,10 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     slot_.swap(slot);
     pools_.swap(pools);
     malformed_history_ = false;
-    xhold_.swap(xhold);
+    for_pieces(threads, n, [&](size_t, size_t begin, size_t end) {
+        std::copy(p.x.begin() + 3 * begin, p.x.begin() + 3 * end, xhold_.begin() + 3 * begin);
+    });
+    held.written = true;
     std::vector<CarriedHistory>().swap(carried_);
 }
 

@@ -212,7 +212,6 @@ private:
     std::vector<CarriedHistory> carried_;
     // Storage for the next build, kept mapped (see build()); the contents do not matter.
     std::vector<uint32_t> spare_start_, spare_entry_, spare_slot_;
-    std::vector<double> spare_xhold_;
     double shift_[27][3] = {};
 };
 
