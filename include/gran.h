@@ -400,9 +400,13 @@ GRAN_API gran_status gran_set_omegas(gran_system *sys, const double *omega, size
  * the step). Only the neighbor list may have been rebuilt (see gran_neighbor_count()):
  * particles, forces and contact history are as they were. A non-finite velocity produced
  * by the last half kick of the call is reported after that step, which is then kept.
- * If memory runs out while the neighbor list is rebuilt in the middle of a step, the
- * call fails with ::GRAN_ERR_NOMEM after that step's drift; the system stays consistent
- * and the next call restarts from a setup evaluation.
+ * If memory runs out in the middle of a step (while the neighbor list is rebuilt or
+ * forces are evaluated), the call fails with ::GRAN_ERR_NOMEM after that step's drift and
+ * the next call restarts from a setup evaluation. Contacts that the failed evaluation
+ * had reached keep that step's history update. With contact tracking, contacts, stress
+ * and the energy budget are refused (::GRAN_ERR_STATE) until the next call has
+ * evaluated forces; the budget books what the cut-short step left unbalanced as
+ * injected energy, and still balances.
  * @param[in,out] sys    The system; box, timestep and pair style must be set.
  * @param[in]      nsteps Number of steps, >= 0.
  * @return ::GRAN_OK on success.
@@ -1389,7 +1393,8 @@ typedef struct gran_energy {
     double work_external;          /**< Cumulative work of gran_set_external() and
                                         gran_add_forces() forces and torques. */
     double injected;               /**< Energy changed between steps by the caller: particles
-                                        added or removed, state set, walls added, ... */
+                                        added or removed, state set, walls added, ...;
+                                        and by a step cut short (see gran_step()). */
     double initial;                /**< E0: kinetic + elastic at the start. */
     double balance_error;          /**< The balance's left side minus its right side. */
 } gran_energy;

@@ -454,13 +454,6 @@ VelocityVerlet::Next System::setup(bool rebuild) {
 void System::step(int64_t nsteps) {
     require_ready();
     if (nsteps == 0) return;
-    // however the call ends, the budget learns where it left the system
-    struct BookEnd {
-        System &s;
-        ~BookEnd() {
-            if (s.tracking_ && s.tracker_.evaluated()) s.ledger_.stepped(s.p_, s.box_, s.gravity_, s.tracker_);
-        }
-    } book_end{*this};
     // whatever the named parts did not take of the call is booked as other
     struct Timed {
         gran_profile &p;
@@ -479,10 +472,27 @@ void System::step(int64_t nsteps) {
         next = check_stable();
         profile_.integrate_seconds += seconds_now() - started;
     }
+    // Once the setup or check has passed, however the call ends, the budget learns where
+    // it left the system. (A refused setup changed nothing: what the caller changed
+    // before it is still to be booked by the next one.)
+    struct BookEnd {
+        System &s;
+        ~BookEnd() {
+            if (s.tracking_) s.ledger_.stepped(s.p_, s.box_, s.gravity_);
+        }
+    } book_end{*this};
+    // mid-step, the evaluation may be partial: none is reported until the next call's
+    // setup evaluation
+    const auto interrupted = [this] {
+        needs_setup_ = true;
+        if (!tracking_) return;
+        tracker_.reset();
+        ledger_.cut_short(p_, gravity_, dt_);
+    };
     progress_clock_ = seconds_now();
     progress_step_ = step_;
     for (int64_t s = 0; s < nsteps; ++s) {
-        if (tracking_) ledger_.half_kick(p_, verlet_, tracker_, dt_);
+        if (tracking_) ledger_.half_kick(p_, verlet_, tracker_, gravity_, dt_);
         double started = seconds_now();
         const bool check = needs_comparison(next);
         Displacements moved;
@@ -499,19 +509,18 @@ void System::step(int64_t nsteps) {
             if (reorder || moved_far) rebuild_neighbors(reorder);
             verdict = compute_forces(true, nullptr, time_ + dt_, deferred);
         } catch (const std::bad_alloc &) {
-            // mid-step: the next call starts again from a setup evaluation
-            needs_setup_ = true;
+            interrupted();
             fail(GRAN_ERR_NOMEM, "out of memory in step " + std::to_string(step_ + 1) +
-                                     " (rebuilding the neighbor list or storing new contacts' "
-                                     "history); the system was left after that step's drift "
-                                     "and restarts with a setup evaluation");
+                                     " (rebuilding the neighbor list or evaluating its forces); "
+                                     "the system was left after that step's drift and restarts "
+                                     "with a setup evaluation");
         } catch (...) {
-            needs_setup_ = true;
+            interrupted();
             throw;
         }
         if (tracking_) {
             ledger_.evaluated(p_, box_, gravity_, tracker_, false, dt_);
-            ledger_.half_kick(p_, verlet_, tracker_, dt_);
+            ledger_.half_kick(p_, verlet_, tracker_, gravity_, dt_);
         }
         // the second half kick checks the next step's first one as it goes
         const FieldForces fields(p_, gravity_);
@@ -707,7 +716,8 @@ const Tracker &System::tracked() const {
         fail(GRAN_ERR_STATE, "contact tracking is off; call gran_track_contacts(sys, 1) "
                              "before stepping");
     if (!tracker_.evaluated())
-        fail(GRAN_ERR_STATE, "no force evaluation since contact tracking was turned on; "
+        fail(GRAN_ERR_STATE, "no complete force evaluation to report since contact tracking was "
+                             "turned on or since a gran_step that failed in the middle of a step; "
                              "call gran_step first");
     return tracker_;
 }

@@ -154,12 +154,10 @@ double EnergyLedger::potential(const Particles &p, const Box &box, const double 
     return u;
 }
 
-double EnergyLedger::mechanical(const Particles &p, const Box &box, const double g[3],
-                                const Tracker &t) {
+double EnergyLedger::mechanical(const Particles &p, const Box &box, const double g[3], double elastic) {
     double rotational;
     const double translational = kinetic(p, rotational);
-    return translational + rotational + t.sums().elastic_normal + t.sums().elastic_tangential +
-           potential(p, box, g);
+    return translational + rotational + elastic + potential(p, box, g);
 }
 
 void EnergyLedger::evaluated(const Particles &p, const Box &box, const double g[3],
@@ -168,7 +166,7 @@ void EnergyLedger::evaluated(const Particles &p, const Box &box, const double g[
     const double elastic = sums.elastic_normal + sums.elastic_tangential;
     if (setup) {
         // springs let go here were the caller's change's doing, as is anything else new
-        const double now = mechanical(p, box, g, t) + sums.released;
+        const double now = mechanical(p, box, g, elastic) + sums.released;
         if (!started_) {
             potential_start_ = potential(p, box, g);
             initial_ = now - potential_start_;
@@ -188,10 +186,10 @@ void EnergyLedger::evaluated(const Particles &p, const Box &box, const double g[
 }
 
 void EnergyLedger::half_kick(const Particles &p, const VelocityVerlet &verlet, const Tracker &t,
-                             double dt) {
+                             const double g[3], double dt) {
     const Channels &c = t.channels();
     const double q = 0.25 * dt;
-    double damp_n = 0, damp_t = 0, spring = 0, external = 0;
+    double damp_n = 0, damp_t = 0, spring = 0, external = 0, gravity = 0;
     for (size_t i = 0; i < p.size(); ++i) {
         if (p.frozen[i]) continue;
         double v2[3], w2[3]; // velocity before plus after the kick, as kick() computes it
@@ -204,6 +202,7 @@ void EnergyLedger::half_kick(const Particles &p, const VelocityVerlet &verlet, c
         damp_t += dot(&c.f_damp_t[3 * i], v2) + dot(&c.t_damp_t[3 * i], w2);
         spring += dot(&c.f_spring[3 * i], v2) + dot(&c.t_spring[3 * i], w2);
         external += dot(&c.f_ext[3 * i], v2) + dot(&c.t_ext[3 * i], w2);
+        gravity += p.mass[i] * dot(g, v2);
     }
     // dissipation is the work against the relative velocity: the particles' side
     // taken back, the walls' side (half a step of F . v_wall) given
@@ -214,11 +213,21 @@ void EnergyLedger::half_kick(const Particles &p, const VelocityVerlet &verlet, c
     numerical_ += h * s.wall_power_spring - q * spring;
     walls_ += h * s.wall_power;
     external_ += q * external;
+    kick_gravity_ = q * gravity;
 }
 
-void EnergyLedger::stepped(const Particles &p, const Box &box, const double g[3],
-                           const Tracker &t) {
-    mechanical_end_ = mechanical(p, box, g, t);
+void EnergyLedger::cut_short(const Particles &p, const double g[3], double dt) {
+    // Gravity's work in the kicks balances the drift's change of gravitational energy
+    // over a whole step only, and the second kick never came. The rest of the drift's
+    // effect, on the springs, is booked by the next call's setup.
+    double drift = 0.0; // -(change of gravitational energy) / dt
+    for (size_t i = 0; i < p.size(); ++i)
+        if (!p.frozen[i]) drift += p.mass[i] * dot(g, &p.v[3 * i]);
+    injected_ += kick_gravity_ - dt * drift;
+}
+
+void EnergyLedger::stepped(const Particles &p, const Box &box, const double g[3]) {
+    mechanical_end_ = mechanical(p, box, g, elastic_last_);
     stepped_ = true;
 }
 

@@ -100,9 +100,14 @@ public:
     void evaluated(const Particles &p, const Box &box, const double g[3], const Tracker &t,
                    bool setup, double dt);
     // Book the half kick about to be applied with the current forces.
-    void half_kick(const Particles &p, const VelocityVerlet &verlet, const Tracker &t, double dt);
-    // Remember the mechanical energy at the end of a gran_step call.
-    void stepped(const Particles &p, const Box &box, const double g[3], const Tracker &t);
+    void half_kick(const Particles &p, const VelocityVerlet &verlet, const Tracker &t, const double g[3],
+                   double dt);
+    // A step cut short after its first half kick and drift (it ran out of memory):
+    // book what they left unbalanced.
+    void cut_short(const Particles &p, const double g[3], double dt);
+    // Remember the mechanical energy at the end of a gran_step call, with the springs'
+    // energy of the last complete evaluation (a step that failed mid-way has none of its own).
+    void stepped(const Particles &p, const Box &box, const double g[3]);
     void report(const Particles &p, const Box &box, const double g[3], const Tracker &t,
                 gran_energy &e) const;
 
@@ -113,14 +118,14 @@ private:
     static double kinetic(const Particles &p, double &rotational);
     // -sum m g . x over unwrapped positions
     static double potential(const Particles &p, const Box &box, const double g[3]);
-    static double mechanical(const Particles &p, const Box &box, const double g[3],
-                             const Tracker &t);
+    static double mechanical(const Particles &p, const Box &box, const double g[3], double elastic);
 
     bool started_ = false;
     double initial_ = 0, injected_ = 0, potential_start_ = 0, mechanical_end_ = 0;
     double damp_n_ = 0, damp_t_ = 0, slide_ = 0, numerical_ = 0, walls_ = 0, external_ = 0;
     double elastic_last_ = 0; // stored in the contacts at the last evaluation
     bool stepped_ = false; // mechanical_end_ is valid
+    double kick_gravity_ = 0; // gravity's work in the last half kick (for cut_short only)
 };
 
 } // namespace gran

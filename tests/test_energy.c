@@ -546,7 +546,8 @@ static void test_external_work(void **state) {
 
 /* Particles added, removed, or given new velocities between steps bring or take their
  * kinetic energy: `injected` changes by exactly that (to rounding), and the balance keeps
- * closing. Free spheres, no gravity, so nothing else changes. */
+ * closing, also when the first call after a change is refused. Free spheres, no
+ * gravity, so nothing else changes. */
 static void test_injected(void **state) {
     (void)state;
     static const double lo[3] = {-20, -20, -20}, hi[3] = {20, 20, 20};
@@ -591,6 +592,19 @@ static void test_injected(void **state) {
                  added - 0.5 * mass * dot3(v0, v0) + 0.5 * m1 * (dot3(v2, v2) - dot3(v1, v1)),
                  1e-12, "injected after setting velocities");
     assert_close(e.kinetic_rotational, 0.2 * m1 * r1 * r1 * dot3(w1, w1), 1e-12, "rotational");
+    assert_true(fabs(e.balance_error) <= 1e-12 * budget_scale(&e));
+
+    /* a velocity too fast for the timestep: the refused call changes nothing, and the
+       change still comes in at the call that then steps */
+    const double before_fast = e.injected, v3[3] = {300.0, 0.0, 0.0};
+    assert_ok(gran_set_velocities(sys, v3, 1), sys);
+    assert_status_msg(gran_step(sys, 10), GRAN_ERR_UNSTABLE, sys, "smaller timestep");
+    assert_ok(gran_set_timestep(sys, 1e-6), sys);
+    assert_ok(gran_step(sys, 10), sys);
+    e = budget(sys);
+    print_budget("refused, then stepped", &e);
+    assert_close(e.injected - before_fast, 0.5 * m1 * (dot3(v3, v3) - dot3(v2, v2)), 1e-12,
+                 "injected after a refused step");
     assert_true(fabs(e.balance_error) <= 1e-12 * budget_scale(&e));
     gran_destroy(sys);
 }

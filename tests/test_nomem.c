@@ -120,20 +120,25 @@ static void test_setters_all_or_nothing(void **state) {
     remove(DATA);
 }
 
-/* gran_step may run out in its setup (then nothing changed) or mid-step while the
- * neighbor list is rebuilt (then the steps before are kept, and the next call starts with
- * a setup). Either way it returns GRAN_ERR_NOMEM and the system goes on stepping. */
-static void step_runs_out(int threads) {
+/* gran_step may run out in its setup (then nothing changed) or mid-step, while the
+ * neighbor list is rebuilt or forces are evaluated (then the steps before are kept, the
+ * contacts and the budget wait for the next call, and that call starts with a setup).
+ * Either way it returns GRAN_ERR_NOMEM, the system goes on stepping, and the energy
+ * budget still balances. With mid_step, the setup has been done before the failing
+ * call, so that every failure comes mid-step. */
+static void step_runs_out(int threads, int mid_step) {
     long failures = 0;
-    /* on threads, every allocation in turn, so that some fail in the other thread */
-    for (long k = 0;; k += threads > 1 ? 1 : 1 + k / 4) {
+    /* every allocation in turn, but a sample of them in the setup alone */
+    for (long k = 0;; k += threads > 1 || mid_step ? 1 : 1 + k / 4) {
         /* on threads, enough particles for several blocks of the pair loop, and no
            tracking, which runs it on one thread */
         gran_system *sys = threads > 1 ? falling(3000, 24, 0) : scene();
         assert_ok(gran_set_skin(sys, 0.05), sys); /* a setup, and rebuilds soon */
         assert_ok(gran_set_threads(sys, threads), sys);
+        if (mid_step) assert_ok(gran_step(sys, 1), sys);
         nomem_fail_after(k);
-        const gran_status st = gran_step(sys, threads > 1 ? 50 : 200);
+        /* mid-step, long enough for rebuilds, new contacts and a reordering */
+        const gran_status st = gran_step(sys, threads > 1 ? 50 : mid_step ? 2000 : 200);
         nomem_fail_after(-1);
         if (st == GRAN_OK) {
             gran_destroy(sys);
@@ -143,6 +148,11 @@ static void step_runs_out(int threads) {
             fail_msg("gran_step with allocation %ld failing returned %s: %s", k,
                      gran_status_string(st), gran_last_error(sys));
         ++failures;
+        if (mid_step) {
+            assert_non_null(strstr(gran_last_error(sys), "restarts with a setup evaluation"));
+            gran_energy e;
+            assert_status_msg(gran_get_energy_budget(sys, &e), GRAN_ERR_STATE, sys, "failed in the middle");
+        }
         assert_ok(gran_step(sys, 200), sys);
         if (threads == 1) { /* the budget needs contact tracking */
             gran_energy e;
@@ -155,13 +165,21 @@ static void step_runs_out(int threads) {
         }
         gran_destroy(sys);
     }
-    print_message("gran_step on %d threads: %ld allocation failures, each survived\n", threads, failures);
+    print_message("gran_step on %d threads%s: %ld allocation failures, each survived\n", threads,
+                  mid_step ? ", set up before" : "", failures);
     assert_true(failures > 0);
 }
 
 static void test_step_runs_out(void **state) {
     (void)state;
-    step_runs_out(1);
+    step_runs_out(1, 0);
+}
+
+/* A balance of 1e-6 of the scale after each: a step cut short once left gravity's half
+ * kick unbalanced (4e-4 of it), and once booked a partial evaluation's springs. */
+static void test_step_runs_out_mid_step(void **state) {
+    (void)state;
+    step_runs_out(1, 1);
 }
 
 /* The same on 2 threads, where an allocation can fail in either thread (about a third
@@ -172,7 +190,7 @@ static void test_threaded_step_runs_out(void **state) {
     const gran_status st = gran_set_threads(probe, 2);
     gran_destroy(probe);
     if (st == GRAN_ERR_RANGE) skip(); /* a build without OpenMP */
-    step_runs_out(2);
+    step_runs_out(2, 0);
 }
 
 int main(void) {
@@ -189,6 +207,7 @@ int main(void) {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_setters_all_or_nothing),
         cmocka_unit_test(test_step_runs_out),
+        cmocka_unit_test(test_step_runs_out_mid_step),
         cmocka_unit_test(test_threaded_step_runs_out),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
