@@ -7,7 +7,8 @@
  * repeats the tile 1x1, 4x2, 8x8 and 16x8 times in x and y (8000 to 1,024,000 particles),
  * warms up 100 steps and times 500 steps (200 above 64,000 particles) in blocks of 100.
  * The bed stays at rest, so the neighbor list is built once, in the setup: the timed steps
- * are force evaluation and integration only. Each case runs in a child process of its
+ * are force evaluation and integration only. Memory is also measured over one more step
+ * that reorders storage, carrying every contact's history. Each case runs in a child process of its
  * own, so that its memory figures do not depend on the cases before it; the cases run in
  * turn twice over, and each keeps its faster round. On one thread, all of them run on one
  * core, the one that ran a fixed loop fastest at the start (on Linux; see common.h).
@@ -58,8 +59,8 @@ typedef struct {
     size_t n;
     double contacts, neighbors, ke; /* per particle, after the timed steps */
     double ns_total, ns_best;       /* per particle-step: all timed steps, fastest block */
-    double bytes_timed, bytes_setup; /* per particle, above the RSS before gran_create */
-    double baseline, peak_timed, peak_setup; /* bytes */
+    double bytes_timed, bytes_setup, bytes_reorder; /* per particle, above the RSS before gran_create */
+    double baseline, peak_timed, peak_setup, peak_reorder; /* bytes */
 } result;
 
 static void *allocate_or_die(size_t bytes) {
@@ -259,10 +260,12 @@ typedef struct {
 } job;
 
 /* One case, in its own process: the RSS before gran_create; the process's high-water
- * mark through the warm-up (the setup: adding particles, the first neighbor build); and
- * the high-water mark over the timed steps. glibc keeps most freed blocks resident, so
- * the timed figure falls below the setup's only where the setup's largest transient
- * blocks were mmapped and have been returned. */
+ * mark through the warm-up (the setup: adding particles, the first neighbor build); the
+ * high-water mark over the timed steps; and over one step that reorders storage with
+ * all contacts' history to carry, as every 1000th step does (and the first step after
+ * any change of state), which the timed steps do not reach. glibc keeps most freed
+ * blocks resident, so the timed figure falls below the setup's only where the setup's
+ * largest transient blocks were mmapped and have been returned. */
 static void measure(const void *arg, void *out) {
     const job *jb = arg;
     result *r = out;
@@ -286,6 +289,10 @@ static void measure(const void *arg, void *out) {
         if (dt < best) best = dt;
     }
     r->peak_timed = proc_status_bytes("VmHWM:");
+    reset_peak_rss();
+    check(gran_set_skin(sys, 0.1), sys, "gran_set_skin"); /* unchanged, but a setup follows */
+    check(gran_step(sys, 1), sys, "reordering step");
+    r->peak_reorder = proc_status_bytes("VmHWM:");
 
     const double n = (double)r->n;
     r->contacts = (double)gran_contact_count(sys) / n;
@@ -297,6 +304,7 @@ static void measure(const void *arg, void *out) {
     r->ns_best = 1e9 * best / (n * BLOCK_STEPS);
     r->bytes_timed = (r->peak_timed - r->baseline) / n;
     r->bytes_setup = (r->peak_setup - r->baseline) / n;
+    r->bytes_reorder = (r->peak_reorder - r->baseline) / n;
     gran_destroy(sys);
     scratch_release(&s);
 }
@@ -379,9 +387,9 @@ int main(void) {
            t.n, t.length[0], t.length[1], WARMUP_STEPS, BLOCK_STEPS);
     printf("ns/p-step: per particle-step over all timed steps, and over the fastest block\n"
            "bytes/p: RSS high-water mark less the RSS before gran_create, per particle: over the "
-           "timed steps, and from gran_create on (with setup)\n");
-    printf("%9s %5s %5s %9s %10s %7s %9s %7s %7s %10s\n", "particles", "tiles", "steps", "KE/p",
-           "contacts/p", "neigh/p", "ns/p-step", "fastest", "bytes/p", "with setup");
+           "timed steps, from gran_create on (with setup), and over a step that reorders\n");
+    printf("%9s %5s %5s %9s %10s %7s %9s %7s %7s %10s %8s\n", "particles", "tiles", "steps", "KE/p",
+           "contacts/p", "neigh/p", "ns/p-step", "fastest", "bytes/p", "with setup", "reorder");
     /* The cases run in turn, twice over, and each keeps its faster round: load on a shared
        machine comes and goes over minutes, and would otherwise weigh on whichever size
        happened to run then. */
@@ -392,10 +400,10 @@ int main(void) {
             const job jb = {&t, CASES[k]};
             result measured;
             in_child(measure, &jb, &measured, sizeof measured);
-            printf("%9zu %2dx%-2d %5d %9.2g %10.3f %7.3f %9.1f %7.1f %7.0f %10.0f\n", measured.n,
+            printf("%9zu %2dx%-2d %5d %9.2g %10.3f %7.3f %9.1f %7.1f %7.0f %10.0f %8.0f\n", measured.n,
                    CASES[k].tiles_x, CASES[k].tiles_y, CASES[k].timed_steps, measured.ke,
                    measured.contacts, measured.neighbors, measured.ns_total, measured.ns_best,
-                   measured.bytes_timed, measured.bytes_setup);
+                   measured.bytes_timed, measured.bytes_setup, measured.bytes_reorder);
             if (round == 0 || measured.ns_best < r[k].ns_best) r[k] = measured;
         }
     tile_release(&t);
@@ -408,9 +416,10 @@ int main(void) {
     printf("slowest / fastest ns per particle-step (fastest blocks, the faster round of each): %.2f  (target <= 1.3)\n",
            slowest / fastest);
     const result *largest = &r[runs - 1];
-    printf("bytes per particle at %zu particles: %.0f over the timed steps, %.0f with setup "
-           "(target <= 300 at 1M; RSS %.1f MiB before the system, peak %.1f MiB)\n",
-           largest->n, largest->bytes_timed, largest->bytes_setup, largest->baseline / 1048576.0,
-           fmax(largest->peak_timed, largest->peak_setup) / 1048576.0);
+    printf("bytes per particle at %zu particles: %.0f over the timed steps, %.0f with setup, %.0f "
+           "at a reordering (target <= 300 at 1M; RSS %.1f MiB before the system, peak %.1f MiB)\n",
+           largest->n, largest->bytes_timed, largest->bytes_setup, largest->bytes_reorder,
+           largest->baseline / 1048576.0,
+           fmax(fmax(largest->peak_timed, largest->peak_setup), largest->peak_reorder) / 1048576.0);
     return 0;
 }

@@ -311,6 +311,13 @@ template <class T> void retire(std::vector<T> &used, std::vector<T> &spare) {
     std::vector<T>().swap(used);
 }
 
+// Spare storage of size elements, whose contents do not matter: one too small is freed
+// before exactly enough is taken (resize() would copy it, and take twice its size).
+template <class T> void fit(std::vector<T> &spare, size_t size) {
+    if (spare.capacity() < size) std::vector<T>().swap(spare);
+    spare.resize(size);
+}
+
 // Where one part of the rows goes: its region of the new arrays, then, should the
 // part have grown past it, a buffer of its own.
 struct PartRows {
@@ -333,15 +340,25 @@ struct PartRows {
 
 } // namespace
 
+bool NeighborList::carries_history(size_t i, size_t e) const {
+    const double *s = history_of(i, e);
+    return s && !(s[0] == 0.0 && s[1] == 0.0 && s[2] == 0.0);
+}
+
 void NeighborList::release(const Particles &p) {
     // Touching pairs have nonzero history; key it by the pair's ids, lower id first,
     // with the sign that goes with that orientation. (Should this run out of memory
     // halfway, the list stays and is set aside again next time: a pair carried twice
-    // carries the same values.)
+    // carries the same values.) Room for exactly those: growing by doubling held up to
+    // twice as much, and both buffers while it grew.
+    size_t carried = 0;
+    for (size_t i = 0; i < rows() && !slot_.empty(); ++i)
+        for (size_t e = row_start_[i]; e < row_start_[i + 1]; ++e) carried += carries_history(i, e);
+    carried_.reserve(carried_.size() + carried);
     for (size_t i = 0; i < rows() && !slot_.empty(); ++i)
         for (size_t e = row_start_[i]; e < row_start_[i + 1]; ++e) {
+            if (!carries_history(i, e)) continue;
             const double *s = history_of(i, e);
-            if (!s || (s[0] == 0.0 && s[1] == 0.0 && s[2] == 0.0)) continue;
             const int64_t a = p.id[i], b = p.id[partner(entry_[e])];
             const double sign = a < b ? 1.0 : -1.0;
             carried_.push_back({std::min(a, b), std::max(a, b), {sign * s[0], sign * s[1], sign * s[2]}});
@@ -353,9 +370,99 @@ void NeighborList::release(const Particles &p) {
     std::vector<HistoryPool>().swap(pools_);
 }
 
+void NeighborList::reorder(Particles &p, const std::vector<uint32_t> &order) {
+    const size_t n = p.size();
+    // Without history in the list (none kept, or set aside by ids since the last build),
+    // or with rows for fewer particles (its blocks, and so its pools, would change), the
+    // history goes by ids.
+    if (slot_.empty() || rows() != n || !carried_.empty()) {
+        release(p);
+        p.permute(order);
+        return;
+    }
+    // The spare arrays go first: the old ones take their place below, for the build to
+    // write the new list into, rather than a third copy being held.
+    for (std::vector<uint32_t> *spare : {&spare_entry_, &spare_slot_, &spare_start_}) std::vector<uint32_t>().swap(*spare);
+    const RowBlocks blocks(n);
+    std::vector<uint32_t> renamed(n); // new index of each old one
+    for (size_t k = 0; k < n; ++k) renamed[order[k]] = static_cast<uint32_t>(k);
+    // A pair with history goes to the row of its lower new index, and so perhaps to
+    // another block's pool.
+    const auto each_carried = [&](auto &&visit) {
+        for (size_t i = 0; i < n; ++i)
+            for (size_t e = row_start_[i]; e < row_start_[i + 1]; ++e)
+                if (carries_history(i, e)) visit(i, e, renamed[i], renamed[partner(entry_[e])]);
+    };
+    std::vector<uint32_t> start(n + 1, 0);
+    std::vector<size_t> incoming(blocks.count(), 0);
+    each_carried([&](size_t i, size_t, uint32_t a, uint32_t b) {
+        const size_t lo = std::min(a, b);
+        ++start[lo + 1];
+        if (blocks.of(lo) != blocks.of(i)) ++incoming[blocks.of(lo)];
+    });
+    for (size_t i = 0; i < n; ++i) start[i + 1] += start[i];
+    std::vector<uint32_t> entry(start[n]), slot(start[n]);
+    for (size_t b = 0; b < pools_.size(); ++b) pools_[b].reserve(pools_[b].slots() + incoming[b]);
+    Particles::PermuteScratch scratch = p.permute_scratch();
+
+    // nothing below can fail
+    // (slots of zero history, which a build would not carry either, are handed back first,
+    // while every slot still holds its own values)
+    for (size_t i = 0; i < n; ++i)
+        for (size_t e = row_start_[i]; e < row_start_[i + 1]; ++e)
+            if (slot_[e] != kNoHistory && !carries_history(i, e)) {
+                pools_[blocks.of(i)].give(slot_[e]);
+                slot_[e] = kNoHistory;
+            }
+    each_carried([&](size_t i, size_t e, uint32_t a, uint32_t b) {
+        const uint32_t lo = std::min(a, b), hi = std::max(a, b);
+        // history goes with del = x_row - x_partner: the other way round, it changes
+        // sign, and the image shift turns round
+        const double sign = a < b ? 1.0 : -1.0;
+        HistoryPool &from = pools_[blocks.of(i)], &to = pools_[blocks.of(lo)];
+        uint32_t s = slot_[e];
+        if (&from != &to) { // (the pool has room: taking cannot allocate)
+            const uint32_t moved = to.take();
+            for (int k = 0; k < 3; ++k) to.shear(moved)[k] = sign * from.shear(s)[k];
+            from.give(s);
+            s = moved;
+        } else {
+            for (int k = 0; k < 3; ++k) from.shear(s)[k] *= sign;
+        }
+        const uint32_t code = a < b ? shift_code(entry_[e]) : 26 - shift_code(entry_[e]);
+        const uint32_t at = start[lo]++;
+        entry[at] = hi | code << 27;
+        slot[at] = s;
+    });
+    for (size_t i = n; i > 0; --i) start[i] = start[i - 1]; // each row's end back to its start
+    start[0] = 0;
+    for (size_t i = 0; i < n; ++i) // sorted by partner, as a build leaves rows
+        for (size_t a = start[i] + 1; a < start[i + 1]; ++a) {
+            const uint32_t moving_entry = entry[a], moving_slot = slot[a];
+            size_t b = a;
+            for (; b > start[i] && partner(entry[b - 1]) > partner(moving_entry); --b) {
+                entry[b] = entry[b - 1];
+                slot[b] = slot[b - 1];
+            }
+            entry[b] = moving_entry;
+            slot[b] = moving_slot;
+        }
+    p.permute(order, scratch);
+    retire(entry_, spare_entry_);
+    retire(slot_, spare_slot_);
+    retire(row_start_, spare_start_);
+    entry_.swap(entry);
+    slot_.swap(slot);
+    row_start_.swap(start);
+    xhold_.clear(); // to be rebuilt (its storage is kept)
+}
+
 void NeighborList::build(const Particles &p, const Box &box, double skin, bool keep_history,
                          size_t threads) {
     const size_t n = p.size();
+    // a list built at the last build's positions (not one that a reordering or a failed
+    // build left), whose rows tell where the new ones begin
+    const bool complete = !xhold_.empty();
     // Without a reordering since the last build, row i is still particle i's, and the
     // history of each pair can be carried over by merging the old and new rows, both
     // sorted by partner: the slots stay where they are.
@@ -398,7 +505,7 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     // Where each row's pairs are expected to begin: where they began in the last list, or,
     // when the rows have changed (the first build, a reordering, particles added or
     // removed), as a sample of the rows finds them.
-    const bool same_rows = row_start_.size() == n + 1;
+    const bool same_rows = complete && row_start_.size() == n + 1;
     const std::vector<size_t> sampled =
         same_rows ? std::vector<size_t>() : sample_rows(p, g, *bins, values, shift_, skin, threads);
     const auto last_offset = [&](size_t row) {
@@ -412,8 +519,8 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     for (size_t k = 0; k < part_count; ++k)
         part_start[k] = split_at(n, work_before(n) * double(k) / double(part_count), work_before);
     const size_t margin = last_size / (8 * part_count) + 64;
-    spare_entry_.resize(last_size + part_count * margin);
-    if (merge) spare_slot_.resize(spare_entry_.size());
+    fit(spare_entry_, last_size + part_count * margin);
+    if (merge) fit(spare_slot_, spare_entry_.size());
     for (size_t k = 0; k < part_count; ++k) {
         PartRows &rows = parts[k].rows;
         const size_t first = last_offset(part_start[k]) + k * margin;
@@ -422,7 +529,7 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
         rows.room = (k + 1 < part_count ? last_offset(part_start[k + 1]) + (k + 1) * margin : spare_entry_.size()) - first;
     }
     std::vector<uint32_t> &start = spare_start_;
-    start.resize(n + 1);
+    fit(start, n + 1);
     start[0] = 0;
     for_pieces(threads, part_count, [&](size_t, size_t first_part, size_t last_part) {
         std::vector<uint32_t> row;
@@ -526,6 +633,10 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
         std::copy(p.x.begin() + 3 * begin, p.x.begin() + 3 * end, xhold_.begin() + 3 * begin);
     });
     held.written = true;
+    // spares too small for the next list (after a reordering, the list of the touching
+    // pairs alone) would only hold memory
+    for (auto [spare, used] : {std::pair{&spare_entry_, &entry_}, {&spare_slot_, &slot_}, {&spare_start_, &row_start_}})
+        if (spare->capacity() < used->size() / 2) std::vector<uint32_t>().swap(*spare);
     std::vector<CarriedHistory>().swap(carried_);
 }
 

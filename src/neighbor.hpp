@@ -4,8 +4,9 @@
 // The list is a half list: row i holds the partners j > i whose image lies within
 // Ri + Rj + skin. Each entry packs j with the periodic image shift of j relative
 // to i, so owned particles and their periodic images stay separate concerns.
-// Across a rebuild, history is set aside keyed by the pair's particle ids, which
-// never change, so that particles may be reordered in between.
+// A rebuild carries history over by merging each row with its last version. When
+// particles are reordered, the list first follows them (reorder()); when they are
+// removed, history is set aside keyed by the pair's particle ids, which never change.
 #pragma once
 
 #include <cstddef>
@@ -81,9 +82,16 @@ public:
     static constexpr uint32_t kNoShift = 13; // the shift code of (0, 0, 0)
 
     // Set the history of touching pairs aside, keyed by particle ids, and empty the
-    // list (its storage is kept for the next build). Call before reordering particles;
-    // build() calls it too.
+    // list (its storage is kept for the next build). Call before removing particles;
+    // build() calls it too when it cannot merge.
     void release(const Particles &p);
+
+    // Reorder the particles (new index k holds what index order[k] held) and the list's
+    // history with them. The list becomes one of the touching pairs alone, in the new
+    // order and to be rebuilt, which the next build merges with what it finds. All or
+    // nothing; it holds about 9 bytes per particle and 8 per contact more meanwhile, where
+    // setting history aside by ids would hold 40 per contact.
+    void reorder(Particles &p, const std::vector<uint32_t> &order);
 
     // Rebuild from the current (already wrapped) positions, in a box that passed
     // check_box(). Frozen-frozen pairs are left out, as with LAMMPS's neigh_modify
@@ -196,6 +204,8 @@ public:
     template <class Archive> friend void transfer(Archive &, NeighborList &);
 
 private:
+    bool carries_history(size_t i, size_t e) const; // entry e of row i has nonzero history
+
     // History of a touching pair set aside across a rebuild: lo < hi are the
     // pair's ids, and shear belongs to the orientation del = x_lo - x_hi.
     struct CarriedHistory {

@@ -101,19 +101,27 @@ struct Particles {
         });
     }
 
+    // What permute() needs besides the particles: allocated first, so that a caller
+    // can make sure of it before anything changes.
+    struct PermuteScratch {
+        std::vector<unsigned char> done;
+        std::vector<double> start; // one cycle's first values
+    };
+    PermuteScratch permute_scratch() const {
+        return {std::vector<unsigned char>(size()), std::vector<double>(std::max<size_t>(6, 3 * walls))};
+    }
     // Reorder storage: new index k holds what index order[k] held. Works in place
-    // along the permutation's cycles, so that after the one allocation below
-    // nothing can fail halfway.
-    void permute(const std::vector<uint32_t> &order) {
-        std::vector<unsigned char> done(order.size());
-        std::vector<double> scratch(std::max<size_t>(6, 3 * walls)); // one cycle's start
-        permute_field(x, 3, order, done, scratch.data());
-        permute_field(v, 3, order, done, scratch.data());
-        permute_field(omega, 3, order, done, scratch.data());
-        permute_field(force, 3, order, done, scratch.data());
-        permute_field(torque, 3, order, done, scratch.data());
-        permute_field(radius, 1, order, done, scratch.data());
-        permute_field(mass, 1, order, done, scratch.data());
+    // along the permutation's cycles: nothing can fail.
+    void permute(const std::vector<uint32_t> &order, PermuteScratch &s) noexcept {
+        std::vector<unsigned char> &done = s.done;
+        double *scratch = s.start.data();
+        permute_field(x, 3, order, done, scratch);
+        permute_field(v, 3, order, done, scratch);
+        permute_field(omega, 3, order, done, scratch);
+        permute_field(force, 3, order, done, scratch);
+        permute_field(torque, 3, order, done, scratch);
+        permute_field(radius, 1, order, done, scratch);
+        permute_field(mass, 1, order, done, scratch);
         int64_t id_scratch[1];
         int32_t int_scratch[3];
         unsigned char flag_scratch[1];
@@ -122,9 +130,13 @@ struct Particles {
         if (!type.empty()) permute_field(type, 1, order, done, int_scratch);
         if (!external_id.empty()) permute_field(external_id, 1, order, done, id_scratch);
         permute_field(frozen, 1, order, done, flag_scratch);
-        if (!external.empty()) permute_field(external, 6, order, done, scratch.data());
-        if (walls) permute_field(wall_shear, 3 * walls, order, done, scratch.data());
+        if (!external.empty()) permute_field(external, 6, order, done, scratch);
+        if (walls) permute_field(wall_shear, 3 * walls, order, done, scratch);
         for (size_t k = 0; k < order.size(); ++k) slot[static_cast<size_t>(id[k])] = static_cast<uint32_t>(k);
+    }
+    void permute(const std::vector<uint32_t> &order) {
+        PermuteScratch s = permute_scratch();
+        permute(order, s);
     }
 
 private:

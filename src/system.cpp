@@ -8,6 +8,9 @@
 #include <new>
 #include <string>
 #include <vector>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include "error.hpp"
 #include "integrator.hpp"
@@ -19,6 +22,15 @@ namespace {
 
 double seconds_now() {
     return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+// Return freed memory to the system. glibc keeps what is freed in the middle of its heap
+// resident: after a reordering build, the temporaries of the reordering and the search
+// (in a settled bed of 1M, 50 bytes a particle, a sixth of all).
+void hand_back_free_memory() {
+#if defined(__GLIBC__)
+    malloc_trim(0);
+#endif
 }
 
 } // namespace
@@ -263,14 +275,10 @@ void System::rebuild_neighbors(bool reorder) {
             }
         largest[t] = std::max(largest[t], piece);
     });
-    if (reorder) {
-        // particles in cell order, for locality in the search and the force loop;
-        // history is keyed by ids meanwhile, so it survives the reordering
-        const std::vector<uint32_t> order = NeighborList::cell_order(p_, box_);
-        neighbors_.release(p_);
-        p_.permute(order);
-    }
+    if (reorder) // particles in cell order, for locality in the search and the force loop
+        neighbors_.reorder(p_, NeighborList::cell_order(p_, box_));
     neighbors_.build(p_, box_, skin_, law_.has_history(), threads_);
+    if (reorder) hand_back_free_memory();
     drift_bound_ = 0.0;
     moved_bound_ = Displacements::none();
     position_bound_ = *std::max_element(largest.begin(), largest.end());
