@@ -289,10 +289,6 @@ static void measure(const void *arg, void *out) {
         if (dt < best) best = dt;
     }
     r->peak_timed = proc_status_bytes("VmHWM:");
-    reset_peak_rss();
-    check(gran_set_skin(sys, 0.1), sys, "gran_set_skin"); /* unchanged, but a setup follows */
-    check(gran_step(sys, 1), sys, "reordering step");
-    r->peak_reorder = proc_status_bytes("VmHWM:");
 
     const double n = (double)r->n;
     r->contacts = (double)gran_contact_count(sys) / n;
@@ -300,6 +296,11 @@ static void measure(const void *arg, void *out) {
     double ket, ker;
     check(gran_get_energy(sys, &ket, &ker), sys, "energy");
     r->ke = (ket + ker) / n;
+
+    reset_peak_rss();
+    check(gran_set_skin(sys, 0.1), sys, "gran_set_skin"); /* unchanged, but a setup follows */
+    check(gran_step(sys, 1), sys, "reordering step");
+    r->peak_reorder = proc_status_bytes("VmHWM:");
     r->ns_total = 1e9 * elapsed / (n * jb->c.timed_steps);
     r->ns_best = 1e9 * best / (n * BLOCK_STEPS);
     r->bytes_timed = (r->peak_timed - r->baseline) / n;

@@ -402,7 +402,10 @@ void NeighborList::reorder(Particles &p, const std::vector<uint32_t> &order) {
     });
     for (size_t i = 0; i < n; ++i) start[i + 1] += start[i];
     std::vector<uint32_t> entry(start[n]), slot(start[n]);
-    for (size_t b = 0; b < pools_.size(); ++b) pools_[b].reserve(pools_[b].slots() + incoming[b]);
+    for (size_t b = 0; b < pools_.size(); ++b) { // room for the pairs coming in, beyond its free slots
+        const size_t free = pools_[b].free_slots();
+        if (incoming[b] > free) pools_[b].reserve(pools_[b].slots() + incoming[b] - free);
+    }
     Particles::PermuteScratch scratch = p.permute_scratch();
 
     // nothing below can fail
@@ -634,9 +637,9 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     });
     held.written = true;
     // spares too small for the next list (after a reordering, the list of the touching
-    // pairs alone) would only hold memory
+    // pairs alone), or for arrays not kept (slots without history), would only hold memory
     for (auto [spare, used] : {std::pair{&spare_entry_, &entry_}, {&spare_slot_, &slot_}, {&spare_start_, &row_start_}})
-        if (spare->capacity() < used->size() / 2) std::vector<uint32_t>().swap(*spare);
+        if (spare->capacity() < used->size() / 2 || used->empty()) std::vector<uint32_t>().swap(*spare);
     std::vector<CarriedHistory>().swap(carried_);
 }
 

@@ -60,6 +60,11 @@ public:
     double *shear(uint32_t s) { return &shear_[3 * size_t(s)]; }
     const double *shear(uint32_t s) const { return &shear_[3 * size_t(s)]; }
     size_t slots() const { return shear_.size() / 3; }
+    size_t free_slots() const { // (walks the free slots)
+        size_t count = 0;
+        for (uint32_t s = free_; s != kNone; std::memcpy(&s, &shear_[3 * size_t(s)], sizeof s)) ++count;
+        return count;
+    }
     void reserve(size_t n) { shear_.reserve(3 * n); }
 
 private:
@@ -89,8 +94,8 @@ public:
     // Reorder the particles (new index k holds what index order[k] held) and the list's
     // history with them. The list becomes one of the touching pairs alone, in the new
     // order and to be rebuilt, which the next build merges with what it finds. All or
-    // nothing; it holds about 9 bytes per particle and 8 per contact more meanwhile, where
-    // setting history aside by ids would hold 40 per contact.
+    // nothing; with the order, it holds about 13 bytes per particle and 8 per contact
+    // more meanwhile, where setting history aside by ids would hold 40 per contact.
     void reorder(Particles &p, const std::vector<uint32_t> &order);
 
     // Rebuild from the current (already wrapped) positions, in a box that passed

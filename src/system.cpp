@@ -8,9 +8,6 @@
 #include <new>
 #include <string>
 #include <vector>
-#if defined(__GLIBC__)
-#include <malloc.h>
-#endif
 
 #include "error.hpp"
 #include "integrator.hpp"
@@ -22,15 +19,6 @@ namespace {
 
 double seconds_now() {
     return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
-
-// Return freed memory to the system. glibc keeps what is freed in the middle of its heap
-// resident: after a reordering build, the temporaries of the reordering and the search
-// (in a settled bed of 1M, 50 bytes a particle, a sixth of all).
-void hand_back_free_memory() {
-#if defined(__GLIBC__)
-    malloc_trim(0);
-#endif
 }
 
 } // namespace
@@ -278,7 +266,6 @@ void System::rebuild_neighbors(bool reorder) {
     if (reorder) // particles in cell order, for locality in the search and the force loop
         neighbors_.reorder(p_, NeighborList::cell_order(p_, box_));
     neighbors_.build(p_, box_, skin_, law_.has_history(), threads_);
-    if (reorder) hand_back_free_memory();
     drift_bound_ = 0.0;
     moved_bound_ = Displacements::none();
     position_bound_ = *std::max_element(largest.begin(), largest.end());

@@ -157,7 +157,9 @@ static void step_runs_out(int threads, int mid_step) {
         if (threads == 1) { /* the budget needs contact tracking */
             gran_energy e;
             assert_ok(gran_get_energy_budget(sys, &e), sys);
-            assert_true(fabs(e.balance_error) <= 1e-6 * fmax(fabs(e.initial), fabs(e.gravitational)) + 1e-9);
+            const double scale = fmax(fabs(e.initial), fabs(e.gravitational));
+            if (!(fabs(e.balance_error) <= 1e-8 * scale))
+                fail_msg("allocation %ld failing: balance error %g of a scale %g", k, e.balance_error, scale);
         } else {
             double translational, rotational;
             assert_ok(gran_get_energy(sys, &translational, &rotational), sys);
@@ -175,8 +177,9 @@ static void test_step_runs_out(void **state) {
     step_runs_out(1, 0);
 }
 
-/* A balance of 1e-6 of the scale after each: a step cut short once left gravity's half
- * kick unbalanced (4e-4 of it), and once booked a partial evaluation's springs. */
+/* A balance within 1e-8 of the scale after each (the worst seen is 4e-9, where the floor
+ * acts): a step cut short once left gravity's half kick unbalanced (4e-4 of it), and once
+ * booked a partial evaluation's springs. */
 static void test_step_runs_out_mid_step(void **state) {
     (void)state;
     step_runs_out(1, 1);
