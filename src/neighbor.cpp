@@ -380,9 +380,9 @@ void NeighborList::reorder(Particles &p, const std::vector<uint32_t> &order) {
         p.permute(order);
         return;
     }
-    // The spare arrays go first: the old ones take their place below, for the build to
-    // write the new list into, rather than a third copy being held.
-    for (std::vector<uint32_t> *spare : {&spare_entry_, &spare_slot_, &spare_start_}) std::vector<uint32_t>().swap(*spare);
+    // The list of touching pairs is written into the spare arrays, and the old arrays
+    // become the spares, for the build to write the new list into: no third copy.
+    std::vector<uint32_t> &start = spare_start_, &entry = spare_entry_, &slot = spare_slot_;
     const RowBlocks blocks(n);
     std::vector<uint32_t> renamed(n); // new index of each old one
     for (size_t k = 0; k < n; ++k) renamed[order[k]] = static_cast<uint32_t>(k);
@@ -393,7 +393,8 @@ void NeighborList::reorder(Particles &p, const std::vector<uint32_t> &order) {
             for (size_t e = row_start_[i]; e < row_start_[i + 1]; ++e)
                 if (carries_history(i, e)) visit(i, e, renamed[i], renamed[partner(entry_[e])]);
     };
-    std::vector<uint32_t> start(n + 1, 0);
+    fit(start, n + 1);
+    std::fill(start.begin(), start.end(), 0);
     std::vector<size_t> incoming(blocks.count(), 0);
     each_carried([&](size_t i, size_t, uint32_t a, uint32_t b) {
         const size_t lo = std::min(a, b);
@@ -401,7 +402,8 @@ void NeighborList::reorder(Particles &p, const std::vector<uint32_t> &order) {
         if (blocks.of(lo) != blocks.of(i)) ++incoming[blocks.of(lo)];
     });
     for (size_t i = 0; i < n; ++i) start[i + 1] += start[i];
-    std::vector<uint32_t> entry(start[n]), slot(start[n]);
+    fit(entry, start[n]);
+    fit(slot, start[n]);
     for (size_t b = 0; b < pools_.size(); ++b) { // room for the pairs coming in, beyond its free slots
         const size_t free = pools_[b].free_slots();
         if (incoming[b] > free) pools_[b].reserve(pools_[b].slots() + incoming[b] - free);
@@ -451,9 +453,6 @@ void NeighborList::reorder(Particles &p, const std::vector<uint32_t> &order) {
             slot[b] = moving_slot;
         }
     p.permute(order, scratch);
-    retire(entry_, spare_entry_);
-    retire(slot_, spare_slot_);
-    retire(row_start_, spare_start_);
     entry_.swap(entry);
     slot_.swap(slot);
     row_start_.swap(start);
