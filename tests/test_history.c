@@ -481,6 +481,90 @@ static void test_resetup_keeps_history(void **state) {
     gran_destroy(touched);
 }
 
+/* A dense lattice of 2048 spheres (four blocks of the pair loop's rows) in a fully
+ * periodic box, all pressed together, drifting as a whole so that storage order changes;
+ * undamped and with friction high enough that no contact slides: a setup evaluation then
+ * leaves every history as it was and finds the forces of the last step again. */
+enum { LATTICE_X = 16, LATTICE_Y = 16, LATTICE_Z = 8, LATTICE_N = LATTICE_X * LATTICE_Y * LATTICE_Z };
+static const double lattice_spacing = 0.98;
+static gran_system *sticking_lattice(void) {
+    static const double lo[3] = {0, 0, 0};
+    const double hi[3] = {LATTICE_X * lattice_spacing, LATTICE_Y * lattice_spacing, LATTICE_Z * lattice_spacing};
+    static const int periodic[3] = {1, 1, 1};
+    gran_system *sys = make_system(lo, hi, periodic, 1e-4, GRAN_HOOKE_HISTORY, 2e5, 0.0, 10.0, 0);
+    double *x = calloc(3 * LATTICE_N, sizeof *x), *v = calloc(3 * LATTICE_N, sizeof *v);
+    double *r = calloc(LATTICE_N, sizeof *r), *rho = calloc(LATTICE_N, sizeof *rho);
+    const double drift[3] = {4.0, 1.5, 0.5};
+    uint64_t seed = 99;
+    for (size_t i = 0; i < LATTICE_N; ++i) {
+        const size_t cell[3] = {i % LATTICE_X, (i / LATTICE_X) % LATTICE_Y, i / (LATTICE_X * LATTICE_Y)};
+        for (int d = 0; d < 3; ++d) {
+            x[3 * i + d] = lattice_spacing * (0.5 + (double)cell[d] + 0.02 * (uniform(&seed) - 0.5));
+            v[3 * i + d] = drift[d] + 0.2 * (uniform(&seed) - 0.5);
+        }
+        r[i] = 0.5 + 0.01 * uniform(&seed);
+        rho[i] = 1.0;
+    }
+    assert_ok(gran_add_particles(sys, LATTICE_N, x, v, NULL, r, rho, NULL), sys);
+    free(x);
+    free(v);
+    free(r);
+    free(rho);
+    return sys;
+}
+
+/* The same through the reordering that the setup makes, after 1500 steps of drift
+ * (storage follows the cells the particles are in, and the list's history follows
+ * storage: pairs change rows, blocks and orientation). The order of summation changes
+ * with it, so the twin that was not interrupted agrees to rounding rather than bitwise:
+ * 20 steps later, every touching pair's history agrees to 1e-9 of the largest. A history
+ * left unturned differed by a third of the largest, and one left in its old block's pool
+ * crashed. */
+static void test_reordering_keeps_history(void **state) {
+    (void)state;
+    gran_system *plain = sticking_lattice(), *touched = sticking_lattice();
+    assert_ok(gran_step(plain, 1500), plain);
+    assert_ok(gran_step(touched, 1500), touched);
+    double *v = malloc(3 * LATTICE_N * sizeof *v);
+    assert_ok(gran_get_velocities(touched, v, LATTICE_N), touched);
+    assert_ok(gran_set_velocities(touched, v, LATTICE_N), touched); /* same values: setup only */
+    free(v);
+    assert_ok(gran_step(plain, 20), plain);
+    assert_ok(gran_step(touched, 20), touched);
+
+    double *x = malloc(3 * LATTICE_N * sizeof *x), *radius = malloc(LATTICE_N * sizeof *radius);
+    assert_ok(gran_get_positions(plain, x, LATTICE_N), plain);
+    assert_ok(gran_get_radii(plain, radius, LATTICE_N), plain);
+    size_t carried = 0;
+    double largest = 0.0, worst = 0.0;
+    for (size_t i = 0; i < LATTICE_N; ++i)
+        for (size_t j = i + 1; j < LATTICE_N; ++j) {
+            double rsq = 0.0;
+            for (int k = 0; k < 3; ++k) {
+                double d = x[3 * i + k] - x[3 * j + k];
+                const double side = lattice_spacing * (k == 0 ? LATTICE_X : k == 1 ? LATTICE_Y : LATTICE_Z);
+                d -= side * floor(d / side + 0.5);
+                rsq += d * d;
+            }
+            if (rsq >= (radius[i] + radius[j]) * (radius[i] + radius[j])) continue;
+            double a[3], b[3];
+            assert_ok(gran_get_contact_history(plain, (int64_t)i, (int64_t)j, a), plain);
+            assert_ok(gran_get_contact_history(touched, (int64_t)i, (int64_t)j, b), touched);
+            carried += norm3(a) > 0.0;
+            largest = fmax(largest, norm3(a));
+            const double d[3] = {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
+            worst = fmax(worst, norm3(d));
+        }
+    free(x);
+    free(radius);
+    print_message("%zu touching pairs with history; largest %.3g, worst difference %.3g\n", carried,
+                  largest, worst);
+    assert_true(carried > LATTICE_N); /* the reordering had much to carry */
+    assert_true(worst <= 1e-9 * largest);
+    gran_destroy(plain);
+    gran_destroy(touched);
+}
+
 /* ---- the rebuild rule ------------------------------------------------------------------ */
 
 /* Touching pairs counted by brute force over all pairs, with minimum images in a fully
@@ -588,6 +672,7 @@ int main(void) {
         cmocka_unit_test(test_frozen_effective_mass),
         cmocka_unit_test(test_setup_does_not_advance_history),
         cmocka_unit_test(test_resetup_keeps_history),
+        cmocka_unit_test(test_reordering_keeps_history),
         cmocka_unit_test(test_drift_does_not_rebuild),
         cmocka_unit_test(test_crossing_streams_miss_no_contact),
     };
