@@ -523,8 +523,9 @@ static gran_system *sticking_lattice(void) {
 static void test_reordering_keeps_history(void **state) {
     (void)state;
     gran_system *plain = sticking_lattice(), *touched = sticking_lattice();
-    assert_ok(gran_step(plain, 1500), plain);
-    assert_ok(gran_step(touched, 1500), touched);
+    const int64_t drift_steps = test_quick() ? 300 : 1500; /* (under Valgrind, fewer) */
+    assert_ok(gran_step(plain, drift_steps), plain);
+    assert_ok(gran_step(touched, drift_steps), touched);
     double *v = malloc(3 * LATTICE_N * sizeof *v);
     assert_ok(gran_get_velocities(touched, v, LATTICE_N), touched);
     assert_ok(gran_set_velocities(touched, v, LATTICE_N), touched); /* same values: setup only */
