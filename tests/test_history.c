@@ -515,11 +515,13 @@ static gran_system *sticking_lattice(void) {
 
 /* The same through the reordering that the setup makes, after 1500 steps of drift
  * (storage follows the cells the particles are in, and the list's history follows
- * storage: pairs change rows, blocks and orientation). The order of summation changes
- * with it, so the twin that was not interrupted agrees to rounding rather than bitwise:
- * 20 steps later, every touching pair's history agrees to 1e-9 of the largest. A history
- * left unturned differed by a third of the largest, and one left in its old block's pool
- * crashed. */
+ * storage: 2038 of the 2048 particles move, 285 touching pairs turn round and 97 change
+ * block; the scheduled reordering of step 1000 has filled the spare arrays it writes
+ * into). The order of summation changes with it, so the twin that was not interrupted
+ * agrees to rounding rather than bitwise: 20 steps later, every touching pair's history
+ * agrees to 1e-9 of the largest. A history left unturned differed by 0.57 of the
+ * largest, and one left in its old block's pool crashed. Under Valgrind the drift is 300
+ * steps, too few for pairs to turn round: there the test looks for memory errors. */
 static void test_reordering_keeps_history(void **state) {
     (void)state;
     gran_system *plain = sticking_lattice(), *touched = sticking_lattice();
