@@ -226,6 +226,21 @@ struct Stencil {
     }
 };
 
+// Sort a row's len entries by partner, and their slots with them WithSlots. Rows are
+// short: insertion sort.
+template <bool WithSlots> void sort_by_partner(uint32_t *entry, uint32_t *slot, size_t len) {
+    for (size_t a = 1; a < len; ++a) {
+        const uint32_t moving_entry = entry[a], moving_slot = WithSlots ? slot[a] : 0;
+        size_t b = a;
+        for (; b > 0 && NeighborList::partner(entry[b - 1]) > NeighborList::partner(moving_entry); --b) {
+            entry[b] = entry[b - 1];
+            if constexpr (WithSlots) slot[b] = slot[b - 1];
+        }
+        entry[b] = moving_entry;
+        if constexpr (WithSlots) slot[b] = moving_slot;
+    }
+}
+
 // Append row i of the list to row: the partners j > i (storage order) whose image lies
 // closer than Ri + Rj + skin, each packed with the shift of its image, sorted by j.
 // Frozen pairs are left out. The cells around i's are searched (stencil is kept from
@@ -250,15 +265,8 @@ size_t search_row(const Particles &p, const Grid &g, const Bins &bins, const Sea
     size_t touching = 0;
     row.resize(first + search_lanes(values, search, shift, row.data() + first, touching));
     // Sorted by partner: the order in which forces are summed then does not depend on
-    // the grid, and so not on the skin. Rows are short: insertion sort.
-    uint32_t *r = row.data() + first;
-    const size_t len = row.size() - first;
-    for (size_t a = 1; a < len; ++a) {
-        const uint32_t e = r[a];
-        size_t b = a;
-        for (; b > 0 && NeighborList::partner(r[b - 1]) > NeighborList::partner(e); --b) r[b] = r[b - 1];
-        r[b] = e;
-    }
+    // the grid, and so not on the skin.
+    sort_by_partner<false>(row.data() + first, nullptr, row.size() - first);
     return touching;
 }
 
@@ -441,17 +449,8 @@ void NeighborList::reorder(Particles &p, const std::vector<uint32_t> &order) {
     });
     for (size_t i = n; i > 0; --i) start[i] = start[i - 1]; // each row's end back to its start
     start[0] = 0;
-    for (size_t i = 0; i < n; ++i) // sorted by partner, as a build leaves rows
-        for (size_t a = start[i] + 1; a < start[i + 1]; ++a) {
-            const uint32_t moving_entry = entry[a], moving_slot = slot[a];
-            size_t b = a;
-            for (; b > start[i] && partner(entry[b - 1]) > partner(moving_entry); --b) {
-                entry[b] = entry[b - 1];
-                slot[b] = slot[b - 1];
-            }
-            entry[b] = moving_entry;
-            slot[b] = moving_slot;
-        }
+    for (size_t i = 0; i < n; ++i) // as a build leaves rows
+        sort_by_partner<true>(entry.data() + start[i], slot.data() + start[i], start[i + 1] - start[i]);
     p.permute(order, scratch);
     entry_.swap(entry);
     slot_.swap(slot);
