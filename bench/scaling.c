@@ -59,7 +59,9 @@ typedef struct {
     size_t n;
     double contacts, neighbors, ke; /* per particle, after the timed steps */
     double ns_total, ns_best;       /* per particle-step: all timed steps, fastest block */
-    double bytes_timed, bytes_setup, bytes_reorder; /* per particle, above the RSS before gran_create */
+    /* per particle, above the RSS before gran_create; after: the RSS once the step that
+       reorders has returned */
+    double bytes_timed, bytes_setup, bytes_reorder, bytes_after;
     double baseline, peak_timed, peak_setup, peak_reorder; /* bytes */
 } result;
 
@@ -301,6 +303,7 @@ static void measure(const void *arg, void *out) {
     check(gran_set_skin(sys, 0.1), sys, "gran_set_skin"); /* unchanged, but a setup follows */
     check(gran_step(sys, 1), sys, "reordering step");
     r->peak_reorder = proc_status_bytes("VmHWM:");
+    r->bytes_after = (proc_status_bytes("VmRSS:") - r->baseline) / r->n;
     r->ns_total = 1e9 * elapsed / (n * jb->c.timed_steps);
     r->ns_best = 1e9 * best / (n * BLOCK_STEPS);
     r->bytes_timed = (r->peak_timed - r->baseline) / n;
@@ -388,9 +391,10 @@ int main(void) {
            t.n, t.length[0], t.length[1], WARMUP_STEPS, BLOCK_STEPS);
     printf("ns/p-step: per particle-step over all timed steps, and over the fastest block\n"
            "bytes/p: RSS high-water mark less the RSS before gran_create, per particle: over the "
-           "timed steps, from gran_create on (with setup), and over a step that reorders\n");
-    printf("%9s %5s %5s %9s %10s %7s %9s %7s %7s %10s %8s\n", "particles", "tiles", "steps", "KE/p",
-           "contacts/p", "neigh/p", "ns/p-step", "fastest", "bytes/p", "with setup", "reorder");
+           "timed steps, from gran_create on (with setup), and over a step that reorders;\n"
+           "  after: the RSS once that step has returned, less the RSS before gran_create\n");
+    printf("%9s %5s %5s %9s %10s %7s %9s %7s %7s %10s %8s %6s\n", "particles", "tiles", "steps", "KE/p",
+           "contacts/p", "neigh/p", "ns/p-step", "fastest", "bytes/p", "with setup", "reorder", "after");
     /* The cases run in turn, twice over, and each keeps its faster round: load on a shared
        machine comes and goes over minutes, and would otherwise weigh on whichever size
        happened to run then. */
@@ -401,10 +405,10 @@ int main(void) {
             const job jb = {&t, CASES[k]};
             result measured;
             in_child(measure, &jb, &measured, sizeof measured);
-            printf("%9zu %2dx%-2d %5d %9.2g %10.3f %7.3f %9.1f %7.1f %7.0f %10.0f %8.0f\n", measured.n,
+            printf("%9zu %2dx%-2d %5d %9.2g %10.3f %7.3f %9.1f %7.1f %7.0f %10.0f %8.0f %6.0f\n", measured.n,
                    CASES[k].tiles_x, CASES[k].tiles_y, CASES[k].timed_steps, measured.ke,
                    measured.contacts, measured.neighbors, measured.ns_total, measured.ns_best,
-                   measured.bytes_timed, measured.bytes_setup, measured.bytes_reorder);
+                   measured.bytes_timed, measured.bytes_setup, measured.bytes_reorder, measured.bytes_after);
             if (round == 0 || measured.ns_best < r[k].ns_best) r[k] = measured;
         }
     tile_release(&t);
@@ -418,8 +422,8 @@ int main(void) {
            slowest / fastest);
     const result *largest = &r[runs - 1];
     printf("bytes per particle at %zu particles: %.0f over the timed steps, %.0f with setup, %.0f "
-           "at a reordering (target <= 300 at 1M; RSS %.1f MiB before the system, peak %.1f MiB)\n",
-           largest->n, largest->bytes_timed, largest->bytes_setup, largest->bytes_reorder,
+           "at a reordering, %.0f after it (target <= 300 at 1M; RSS %.1f MiB before the system, peak %.1f MiB)\n",
+           largest->n, largest->bytes_timed, largest->bytes_setup, largest->bytes_reorder, largest->bytes_after,
            largest->baseline / 1048576.0,
            fmax(fmax(largest->peak_timed, largest->peak_setup), largest->peak_reorder) / 1048576.0);
     return 0;

@@ -33,7 +33,7 @@ public:
         static_assert(std::is_trivially_copyable<T>::value, "plain values only");
         bytes.append(reinterpret_cast<const char *>(&value), sizeof value);
     }
-    template <class T> void operator()(const std::vector<T> &values, const char *name) {
+    template <class T, class A> void operator()(const std::vector<T, A> &values, const char *name) {
         (*this)(static_cast<uint64_t>(values.size()), name);
         if (!values.empty())
             bytes.append(reinterpret_cast<const char *>(values.data()), values.size() * sizeof(T));
@@ -49,7 +49,7 @@ public:
         static_assert(std::is_trivially_copyable<T>::value, "plain values only");
         take(&value, sizeof value, name);
     }
-    template <class T> void operator()(std::vector<T> &values, const char *name) {
+    template <class T, class A> void operator()(std::vector<T, A> &values, const char *name) {
         uint64_t n;
         (*this)(n, name);
         if (n > static_cast<uint64_t>(end_ - at_) / sizeof(T))

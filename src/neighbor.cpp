@@ -129,7 +129,7 @@ namespace {
 
 // Particles binned by cell (a counting sort), for the stencil search.
 struct Bins {
-    std::vector<uint32_t> start, particles; // start: one per cell, plus an end
+    BulkVector<uint32_t> start, particles; // start: one per cell, plus an end
 
     // Within a cell, particles come in id order when by_id (the binning then depends on
     // the positions and ids alone, never on the storage order it starts from), and in
@@ -138,7 +138,7 @@ struct Bins {
         const size_t n = p.size();
         for (size_t i = 0; i < n; ++i) ++start[cell_of(p, g, i) + 1];
         for (size_t c = 0; c < g.total(); ++c) start[c + 1] += start[c];
-        std::vector<uint32_t> fill(start.begin(), start.end() - 1);
+        BulkVector<uint32_t> fill(start.begin(), start.end() - 1);
         const auto place = [&](size_t, size_t i) { particles[fill[cell_of(p, g, i)]++] = static_cast<uint32_t>(i); };
         if (by_id) p.in_id_order(place);
         else
@@ -303,7 +303,7 @@ size_t sampled_offset(const std::vector<size_t> &offset, size_t n, size_t row) {
 
 } // namespace
 
-std::vector<uint32_t> NeighborList::cell_order(const Particles &p, const Box &box) {
+BulkVector<uint32_t> NeighborList::cell_order(const Particles &p, const Box &box) {
     // cells one diameter wide, whatever the skin, so that the order is the same
     // for any skin
     const Grid g = make_grid(p, box, 0.0);
@@ -314,15 +314,15 @@ namespace {
 
 // Keeps the larger of two buffers as spare storage for a later build (its contents
 // are not needed) and frees the other, leaving used empty.
-template <class T> void retire(std::vector<T> &used, std::vector<T> &spare) {
+template <class V> void retire(V &used, V &spare) {
     if (used.capacity() > spare.capacity()) used.swap(spare);
-    std::vector<T>().swap(used);
+    V().swap(used);
 }
 
 // Spare storage of size elements, whose contents do not matter: one too small is freed
 // before exactly enough is taken (resize() would copy it, and take twice its size).
-template <class T> void fit(std::vector<T> &spare, size_t size) {
-    if (spare.capacity() < size) std::vector<T>().swap(spare);
+template <class V> void fit(V &spare, size_t size) {
+    if (spare.capacity() < size) V().swap(spare);
     spare.resize(size);
 }
 
@@ -331,7 +331,7 @@ template <class T> void fit(std::vector<T> &spare, size_t size) {
 struct PartRows {
     uint32_t *entry = nullptr, *slot = nullptr; // the region; slot null without merge
     size_t used = 0, room = 0;
-    std::vector<uint32_t> more_entry, more_slot;
+    BulkVector<uint32_t> more_entry, more_slot;
 
     // Room for a row of len entries: where its entries and slots go.
     std::pair<uint32_t *, uint32_t *> place(size_t len) {
@@ -378,7 +378,7 @@ void NeighborList::release(const Particles &p) {
     std::vector<HistoryPool>().swap(pools_);
 }
 
-void NeighborList::reorder(Particles &p, const std::vector<uint32_t> &order) {
+void NeighborList::reorder(Particles &p, const BulkVector<uint32_t> &order) {
     const size_t n = p.size();
     // Without history in the list (none kept, or set aside by ids since the last build),
     // or with rows for fewer particles (its blocks, and so its pools, would change), the
@@ -390,9 +390,9 @@ void NeighborList::reorder(Particles &p, const std::vector<uint32_t> &order) {
     }
     // The list of touching pairs is written into the spare arrays, and the old arrays
     // become the spares, for the build to write the new list into: no third copy.
-    std::vector<uint32_t> &start = spare_start_, &entry = spare_entry_, &slot = spare_slot_;
+    BulkVector<uint32_t> &start = spare_start_, &entry = spare_entry_, &slot = spare_slot_;
     const RowBlocks blocks(n);
-    std::vector<uint32_t> renamed(n); // new index of each old one
+    BulkVector<uint32_t> renamed(n); // new index of each old one
     for (size_t k = 0; k < n; ++k) renamed[order[k]] = static_cast<uint32_t>(k);
     // A pair with history goes to the row of its lower new index, and so perhaps to
     // another block's pool.
@@ -529,7 +529,7 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
         rows.slot = merge ? spare_slot_.data() + first : nullptr;
         rows.room = (k + 1 < part_count ? last_offset(part_start[k + 1]) + (k + 1) * margin : spare_entry_.size()) - first;
     }
-    std::vector<uint32_t> &start = spare_start_;
+    BulkVector<uint32_t> &start = spare_start_;
     fit(start, n + 1);
     start[0] = 0;
     for_pieces(threads, part_count, [&](size_t, size_t first_part, size_t last_part) {
@@ -566,7 +566,7 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
             fail(GRAN_ERR_NOMEM, "the neighbor list would exceed 2^32 pairs; use a smaller skin");
         start[i + 1] = static_cast<uint32_t>(total);
     }
-    std::vector<uint32_t> &entry = spare_entry_, &slot = spare_slot_;
+    BulkVector<uint32_t> &entry = spare_entry_, &slot = spare_slot_;
     const bool fitted = std::all_of(parts.begin(), parts.end(), [](const Part &part) { return part.rows.more_entry.empty(); });
     if (fitted) {
         // each region moves down (the first stays), never past the next one's start
@@ -576,7 +576,7 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
             if (merge) std::memmove(slot.data() + start[part_start[k]], rows.slot, rows.used * sizeof(uint32_t));
         }
     } else { // the list grew past a margin: lay the parts end to end in new arrays
-        std::vector<uint32_t> joined_entry(total), joined_slot(merge ? total : 0);
+        BulkVector<uint32_t> joined_entry(total), joined_slot(merge ? total : 0);
         for (size_t k = 0; k < part_count; ++k) {
             const PartRows &rows = parts[k].rows;
             const size_t at = start[part_start[k]];
@@ -637,8 +637,8 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     // spares too small for the next list (after a reordering, the list of the touching
     // pairs alone), or for arrays not kept (slots without history), would only hold memory
     for (auto [spare, used] : {std::pair{&spare_entry_, &entry_}, {&spare_slot_, &slot_}, {&spare_start_, &row_start_}})
-        if (spare->capacity() < used->size() / 2 || used->empty()) std::vector<uint32_t>().swap(*spare);
-    std::vector<CarriedHistory>().swap(carried_);
+        if (spare->capacity() < used->size() / 2 || used->empty()) BulkVector<uint32_t>().swap(*spare);
+    BulkVector<CarriedHistory>().swap(carried_);
 }
 
 void NeighborList::export_history(std::vector<double> &history, std::vector<unsigned char> &set) const {

@@ -17,6 +17,7 @@
 
 #include "box.hpp"
 #include "particles.hpp"
+#include "storage.hpp"
 
 namespace gran {
 
@@ -69,16 +70,18 @@ public:
 
 private:
     static constexpr uint32_t kNone = UINT32_MAX;
-    std::vector<double> shear_;
+    BulkVector<double> shear_;
     uint32_t free_ = kNone; // the first free slot
 };
 
-// The history of one listed pair as it was before an evaluation changed it.
+// The history of one listed pair as it was before an evaluation changed it (one that
+// does not advance history takes no slots, so there was always one). Rows are below
+// 2^27 and entries below 2^32.
 struct SavedHistory {
-    size_t row, entry;
+    uint32_t row, entry;
     double shear[3];
-    unsigned char set;
 };
+using SavedHistories = BulkVector<SavedHistory>;
 
 class NeighborList {
 public:
@@ -96,7 +99,7 @@ public:
     // order and to be rebuilt, which the next build merges with what it finds. All or
     // nothing; with the order, it holds about 13 bytes per particle and 8 per contact
     // more meanwhile, where setting history aside by ids would hold 40 per contact.
-    void reorder(Particles &p, const std::vector<uint32_t> &order);
+    void reorder(Particles &p, const BulkVector<uint32_t> &order);
 
     // Rebuild from the current (already wrapped) positions, in a box that passed
     // check_box(). Frozen-frozen pairs are left out, as with LAMMPS's neigh_modify
@@ -106,7 +109,7 @@ public:
 
     // Particle indices in the order of the cells (one diameter wide) they fall in:
     // a storage order with good locality for the search and the force loop.
-    static std::vector<uint32_t> cell_order(const Particles &p, const Box &box);
+    static BulkVector<uint32_t> cell_order(const Particles &p, const Box &box);
 
     // Positions at the last build, 3 per particle, or null when they are not those of
     // p's particles: a rebuild is due once any particle has moved skin/2 from them.
@@ -143,15 +146,10 @@ public:
     }
     // Put back history saved while an evaluation changed it (see pair_forces). Slots
     // freed on the way are taken again, so this does not allocate.
-    void restore(const std::vector<SavedHistory> &saved) {
+    void restore(const SavedHistories &saved) {
         for (auto it = saved.rbegin(); it != saved.rend(); ++it) {
             HistoryPool &pool = pools_[blocks().of(it->row)];
             uint32_t &slot = slot_[it->entry];
-            if (!it->set) {
-                if (slot != kNoHistory) pool.give(slot);
-                slot = kNoHistory;
-                continue;
-            }
             if (slot == kNoHistory) slot = pool.take();
             std::copy(it->shear, it->shear + 3, pool.shear(slot));
         }
@@ -218,16 +216,16 @@ private:
         double shear[3];
     };
 
-    std::vector<uint32_t> row_start_;
-    std::vector<uint32_t> entry_;
-    std::vector<uint32_t> slot_;     // 1 per entry, or empty when no history is kept
+    BulkVector<uint32_t> row_start_;
+    BulkVector<uint32_t> entry_;
+    BulkVector<uint32_t> slot_;     // 1 per entry, or empty when no history is kept
     std::vector<HistoryPool> pools_; // 1 per row block, when history is kept
     bool malformed_history_ = false; // a checkpoint's history did not fit its list
     std::vector<double> xhold_;    // positions at the last build
-    std::vector<CarriedHistory> carried_;
+    BulkVector<CarriedHistory> carried_;
     // Storage for the next build, kept mapped (see build()), and for reorder()'s list of
     // touching pairs; the contents do not matter.
-    std::vector<uint32_t> spare_start_, spare_entry_, spare_slot_;
+    BulkVector<uint32_t> spare_start_, spare_entry_, spare_slot_;
     double shift_[27][3] = {};
 };
 

@@ -57,7 +57,7 @@ struct BlockOutput {
     size_t direct_end;          // partners below it are written directly, others spilled
     HistoryPool *pool;          // the block's history, for models that keep it
     std::vector<Spill> *spill;
-    std::vector<SavedHistory> *saved;
+    SavedHistories *saved;
     Tracker *tracker;
     const LawConstants *constants;
 };
@@ -94,7 +94,8 @@ inline uint32_t history_slot(const PairArrays &a, const KernelParams &kp, const 
 // With out.saved, records the history of entry e (row i) as it was, when the
 // evaluation has changed it, so that the change can be undone.
 inline void save_if_changed(const BlockOutput &out, size_t i, size_t e, const double was[3], const double now[3]) {
-    if (out.saved && !std::equal(was, was + 3, now)) out.saved->push_back({i, e, {was[0], was[1], was[2]}, 1});
+    if (out.saved && !std::equal(was, was + 3, now))
+        out.saved->push_back({uint32_t(i), uint32_t(e), {was[0], was[1], was[2]}});
 }
 
 // A touching pair (i, j) of list entry e, evaluated alone and recorded in the tracker
@@ -128,7 +129,7 @@ template <bool Track>
 [[gnu::noinline]] void opened_pair(const PairArrays &a, const BlockOutput &out, size_t i, size_t e) {
     uint32_t &slot = a.slots[e];
     const double *shear = out.pool->shear(slot);
-    if (out.saved) out.saved->push_back({i, e, {shear[0], shear[1], shear[2]}, 1});
+    if (out.saved) out.saved->push_back({uint32_t(i), uint32_t(e), {shear[0], shear[1], shear[2]}});
     if constexpr (Track) out.tracker->opened(shear, *out.constants);
     out.pool->give(slot);
     slot = NeighborList::kNoHistory;
@@ -333,7 +334,7 @@ inline void wait_done(const unsigned char &flag) {
 // one thread, in the same order.
 template <gran_model M, bool Track = false>
 inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams kp,
-                          std::vector<SavedHistory> *saved, PairScratch &scratch, size_t threads,
+                          SavedHistories *saved, PairScratch &scratch, size_t threads,
                           Tracker *tracker = nullptr, const LawConstants *constants = nullptr) {
     const PairArrays arrays(p, list);
     const RowBlocks blocks = list.blocks();

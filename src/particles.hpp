@@ -11,6 +11,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "storage.hpp"
+
 namespace gran {
 
 // A sphere's mass, in the operation order of LAMMPS's read_data so that masses agree to
@@ -104,16 +106,16 @@ struct Particles {
     // What permute() needs besides the particles: allocated first, so that a caller
     // can make sure of it before anything changes.
     struct PermuteScratch {
-        std::vector<unsigned char> done;
+        BulkVector<unsigned char> done;
         std::vector<double> start; // one cycle's first values
     };
     PermuteScratch permute_scratch() const {
-        return {std::vector<unsigned char>(size()), std::vector<double>(std::max<size_t>(6, 3 * walls))};
+        return {BulkVector<unsigned char>(size()), std::vector<double>(std::max<size_t>(6, 3 * walls))};
     }
     // Reorder storage: new index k holds what index order[k] held. Works in place
     // along the permutation's cycles: nothing can fail.
-    void permute(const std::vector<uint32_t> &order, PermuteScratch &s) noexcept {
-        std::vector<unsigned char> &done = s.done;
+    template <class Order> void permute(const Order &order, PermuteScratch &s) noexcept {
+        BulkVector<unsigned char> &done = s.done;
         double *scratch = s.start.data();
         permute_field(x, 3, order, done, scratch);
         permute_field(v, 3, order, done, scratch);
@@ -134,7 +136,7 @@ struct Particles {
         if (walls) permute_field(wall_shear, 3 * walls, order, done, scratch);
         for (size_t k = 0; k < order.size(); ++k) slot[static_cast<size_t>(id[k])] = static_cast<uint32_t>(k);
     }
-    void permute(const std::vector<uint32_t> &order) {
+    template <class Order> void permute(const Order &order) {
         PermuteScratch s = permute_scratch();
         permute(order, s);
     }
@@ -144,9 +146,9 @@ private:
         a.reserve(n);
         a.resize(n, fill);
     }
-    template <class T>
-    static void permute_field(std::vector<T> &a, size_t stride, const std::vector<uint32_t> &order,
-                              std::vector<unsigned char> &done, T *saved) {
+    template <class T, class Order>
+    static void permute_field(std::vector<T> &a, size_t stride, const Order &order, BulkVector<unsigned char> &done,
+                              T *saved) {
         std::fill(done.begin(), done.end(), 0);
         for (size_t start = 0; start < order.size(); ++start) {
             if (done[start]) continue;

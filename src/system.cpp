@@ -291,7 +291,7 @@ bool System::needs_comparison(const VelocityVerlet::Next &next) {
 }
 
 template <bool Track>
-void System::pair_dispatch(const KernelParams &kp, std::vector<SavedHistory> *saved) {
+void System::pair_dispatch(const KernelParams &kp, SavedHistories *saved) {
     const LawConstants constants{law_.model, law_.kn, law_.kt()};
     Tracker *t = Track ? &tracker_ : nullptr;
     switch (law_.model) {
@@ -310,7 +310,7 @@ void System::pair_dispatch(const KernelParams &kp, std::vector<SavedHistory> *sa
     }
 }
 
-int System::compute_forces(bool shear_update, std::vector<SavedHistory> *saved, double t,
+int System::compute_forces(bool shear_update, SavedHistories *saved, double t,
                            bool fields_in_kick) {
     const size_t n = p_.size();
     if (tracking_) tracker_.begin(n);
@@ -393,14 +393,14 @@ VelocityVerlet::Next System::setup(bool rebuild) {
     verlet_.prepare(dt_);
     if (rebuild) rebuild_neighbors(true);
     // (all +0.0, as before a system's first step, need no copy)
-    const auto copy_unless_zero = [](const std::vector<double> &v, std::vector<double> &copy) {
+    const auto copy_unless_zero = [](const std::vector<double> &v, BulkVector<double> &copy) {
         const bool zero = std::all_of(v.begin(), v.end(), [](double x) { return x == 0.0 && !std::signbit(x); });
         if (zero) copy.clear();
         else copy.assign(v.begin(), v.end());
     };
-    const auto put_back = [](std::vector<double> &v, std::vector<double> &copy) {
+    const auto put_back = [](std::vector<double> &v, const BulkVector<double> &copy) {
         if (copy.empty()) std::fill(v.begin(), v.end(), 0.0);
-        else v.swap(copy);
+        else std::copy(copy.begin(), copy.end(), v.begin());
     };
     // The copies of forces and torques stay allocated while external forces are held: a
     // coupled code changes them, and so sets up, every step, and fresh arrays fault in
@@ -409,11 +409,11 @@ VelocityVerlet::Next System::setup(bool rebuild) {
         System &s;
         ~Kept() {
             if (!s.p_.external.empty()) return;
-            std::vector<double>().swap(s.setup_force_);
-            std::vector<double>().swap(s.setup_torque_);
+            BulkVector<double>().swap(s.setup_force_);
+            BulkVector<double>().swap(s.setup_torque_);
         }
     } kept{*this};
-    std::vector<double> &force = setup_force_, &torque = setup_torque_, wall_shear;
+    BulkVector<double> &force = setup_force_, &torque = setup_torque_, wall_shear;
     copy_unless_zero(p_.force, force);
     copy_unless_zero(p_.torque, torque);
     copy_unless_zero(p_.wall_shear, wall_shear);
@@ -421,7 +421,7 @@ VelocityVerlet::Next System::setup(bool rebuild) {
     const size_t contacts = contacts_, wall_contacts = wall_contacts_;
     Tracker tracked;
     if (tracking_) tracked = tracker_;
-    std::vector<SavedHistory> saved;
+    SavedHistories saved;
     VelocityVerlet::Next next;
     try {
         apply_pending_history();

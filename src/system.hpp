@@ -15,6 +15,7 @@
 #include "neighbor.hpp"
 #include "pair_forces.hpp"
 #include "particles.hpp"
+#include "storage.hpp"
 #include "tracking.hpp"
 #include "walls.hpp"
 
@@ -138,12 +139,12 @@ private:
     // the callback; returns what the callback returned (0 without one). With
     // fields_in_kick, only the contacts: the final kick adds the fields (see
     // fields_in_kick()).
-    int compute_forces(bool shear_update, std::vector<SavedHistory> *saved, double t,
+    int compute_forces(bool shear_update, SavedHistories *saved, double t,
                        bool fields_in_kick);
     // Whether a step may leave gravity and external forces to the final kick, which
     // saves a pass over the particles: when no wall, callback or tracking comes between.
     bool fields_in_kick() const { return walls_.empty() && !callback_ && !tracking_; }
-    template <bool Track> void pair_dispatch(const KernelParams &kp, std::vector<SavedHistory> *saved);
+    template <bool Track> void pair_dispatch(const KernelParams &kp, SavedHistories *saved);
     // The setup evaluation with which a gran_step call begins after a change of
     // state, on a fresh list in cell order when rebuild; if it fails, everything it
     // changed is put back. Returns what check_stable() found of the first step.
@@ -223,7 +224,7 @@ private:
     // next gran_step call starts with a setup evaluation on the list as it is (a coupled
     // code changes them every step, and a fresh, reordered list cost twenty steps of the chute).
     bool fields_changed_ = false;
-    std::vector<double> setup_force_, setup_torque_; // the setup's copies (see setup())
+    BulkVector<double> setup_force_, setup_torque_; // the setup's copies (see setup())
 };
 
 } // namespace gran

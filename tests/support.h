@@ -76,6 +76,43 @@ static inline gran_system *make_system(const double lo[3], const double hi[3],
     return sys;
 }
 
+/* How add_lattice() fills its cells. Numbers in [0, 1) come from uniform(&seed), for each
+ * particle three pairs (position, velocity) along x, y and z, then one for the radius. */
+typedef struct {
+    double spacing, jitter;       /* a cell's side; a centre is off the cell's by +-jitter/2 of it */
+    double drift[3], spread;      /* a velocity component: drift plus up to +-spread/2 */
+    double radius, radius_spread; /* radius plus up to radius_spread */
+    double (*uniform)(uint64_t *state);
+    uint64_t seed;
+} lattice_fill;
+
+/* One sphere of density 1 in each cell of an n[0] x n[1] x n[2] lattice from the origin:
+ * in a box of the lattice's size, pressed together where radius > spacing / 2. */
+static inline void add_lattice(gran_system *sys, const size_t n[3], const lattice_fill *fill) {
+    const size_t count = n[0] * n[1] * n[2];
+    double *x = calloc(3 * count, sizeof *x), *v = calloc(3 * count, sizeof *v);
+    double *r = calloc(count, sizeof *r), *rho = calloc(count, sizeof *rho);
+    assert_non_null(x);
+    assert_non_null(v);
+    assert_non_null(r);
+    assert_non_null(rho);
+    uint64_t seed = fill->seed;
+    for (size_t i = 0; i < count; ++i) {
+        const size_t cell[3] = {i % n[0], (i / n[0]) % n[1], i / (n[0] * n[1])};
+        for (int d = 0; d < 3; ++d) {
+            x[3 * i + d] = fill->spacing * (0.5 + (double)cell[d] + fill->jitter * (fill->uniform(&seed) - 0.5));
+            v[3 * i + d] = fill->drift[d] + fill->spread * (fill->uniform(&seed) - 0.5);
+        }
+        r[i] = fill->radius + fill->radius_spread * fill->uniform(&seed);
+        rho[i] = 1.0;
+    }
+    assert_ok(gran_add_particles(sys, count, x, v, NULL, r, rho, NULL), sys);
+    free(x);
+    free(v);
+    free(r);
+    free(rho);
+}
+
 /* Everything observable about the particles, for "unchanged" and "identical" checks. */
 typedef struct {
     size_t n;

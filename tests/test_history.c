@@ -492,24 +492,9 @@ static gran_system *sticking_lattice(void) {
     const double hi[3] = {LATTICE_X * lattice_spacing, LATTICE_Y * lattice_spacing, LATTICE_Z * lattice_spacing};
     static const int periodic[3] = {1, 1, 1};
     gran_system *sys = make_system(lo, hi, periodic, 1e-4, GRAN_HOOKE_HISTORY, 2e5, 0.0, 10.0, 0);
-    double *x = calloc(3 * LATTICE_N, sizeof *x), *v = calloc(3 * LATTICE_N, sizeof *v);
-    double *r = calloc(LATTICE_N, sizeof *r), *rho = calloc(LATTICE_N, sizeof *rho);
-    const double drift[3] = {4.0, 1.5, 0.5};
-    uint64_t seed = 99;
-    for (size_t i = 0; i < LATTICE_N; ++i) {
-        const size_t cell[3] = {i % LATTICE_X, (i / LATTICE_X) % LATTICE_Y, i / (LATTICE_X * LATTICE_Y)};
-        for (int d = 0; d < 3; ++d) {
-            x[3 * i + d] = lattice_spacing * (0.5 + (double)cell[d] + 0.02 * (uniform(&seed) - 0.5));
-            v[3 * i + d] = drift[d] + 0.2 * (uniform(&seed) - 0.5);
-        }
-        r[i] = 0.5 + 0.01 * uniform(&seed);
-        rho[i] = 1.0;
-    }
-    assert_ok(gran_add_particles(sys, LATTICE_N, x, v, NULL, r, rho, NULL), sys);
-    free(x);
-    free(v);
-    free(r);
-    free(rho);
+    static const size_t cells[3] = {LATTICE_X, LATTICE_Y, LATTICE_Z};
+    const lattice_fill fill = {lattice_spacing, 0.02, {4.0, 1.5, 0.5}, 0.2, 0.5, 0.01, uniform, 99};
+    add_lattice(sys, cells, &fill);
     return sys;
 }
 

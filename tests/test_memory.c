@@ -1,0 +1,83 @@
+/* Memory that a system takes for a while (a setup's reordering of the particles and
+ * their contact history, the copies of forces it keeps in case the step is refused, a
+ * build's bins) goes back to the kernel once freed, rather than staying resident in the
+ * allocator's heap: glibc keeps freed blocks below its mmap threshold, which it raises
+ * after each large free, and so held 55 bytes per particle of them in the scene below
+ * (the bench's 1M bed: 50 after its reordering of step 1000). Read from /proc and
+ * glibc's mallinfo2(); skipped elsewhere, and under Valgrind and the sanitizers
+ * (GRAN_TEST_QUICK), whose own memory would be read. */
+#include <stdarg.h>
+#include <stddef.h>
+#include <setjmp.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <cmocka.h>
+
+#include "gran.h"
+#include "support.h"
+
+#if defined(__linux__) && defined(__GLIBC__) && (__GLIBC__ > 2 || __GLIBC_MINOR__ >= 33)
+#define HAVE_MALLINFO2 1
+#include <malloc.h>
+#include <unistd.h>
+
+/* What the process holds resident beyond what its allocations use, in bytes. */
+static double resident_unused(void) {
+    FILE *f = fopen("/proc/self/statm", "r");
+    assert_non_null(f);
+    unsigned long size = 0, resident = 0;
+    const int read = fscanf(f, "%lu %lu", &size, &resident);
+    fclose(f);
+    assert_int_equal(read, 2);
+    const struct mallinfo2 m = mallinfo2();
+    return (double)resident * (double)sysconf(_SC_PAGESIZE) - (double)(m.uordblks + m.hblkhd);
+}
+#endif
+
+/* A periodic lattice of 294,912 spheres pressed together, with a skin that lists each
+ * particle's next-nearest neighbours too (nine listed pairs a particle, three touching,
+ * as in a bed), large enough that every array the library takes and frees per
+ * particle or pair is above a MiB. */
+enum { NX = 64, NY = 64, NZ = 72, N = NX * NY * NZ };
+static gran_system *pressed_lattice(void) {
+    const double spacing = 0.98, lo[3] = {0, 0, 0}, hi[3] = {NX * spacing, NY * spacing, NZ * spacing};
+    static const int periodic[3] = {1, 1, 1};
+    gran_system *sys = make_system(lo, hi, periodic, 1e-4, GRAN_HOOKE_HISTORY, 2e5, 50.0, 0.5, 1);
+    assert_ok(gran_set_skin(sys, 0.5), sys);
+    static const size_t cells[3] = {NX, NY, NZ};
+    const lattice_fill fill = {spacing, 0.02, {0.0, 0.0, 0.0}, 0.1, 0.5, 0.0, splitmix_uniform, 7};
+    add_lattice(sys, cells, &fill);
+    return sys;
+}
+
+/* Four setups in turn (a setter, then a step), each reordering the particles with the
+ * history of about three contacts a particle: the process then holds resident at most
+ * 8 bytes per particle more than its allocations use. */
+static void test_setups_give_memory_back(void **state) {
+    (void)state;
+#if defined(HAVE_MALLINFO2)
+    if (test_quick()) skip();
+    const double before = resident_unused();
+    gran_system *sys = pressed_lattice();
+    assert_ok(gran_step(sys, 10), sys);
+    assert_true(gran_contact_count(sys) > 2 * (size_t)N);
+    assert_true(gran_neighbor_count(sys) > 2 * gran_contact_count(sys));
+    for (int k = 0; k < 4; ++k) {
+        assert_ok(gran_set_skin(sys, 0.5), sys); /* unchanged, but the next step sets up */
+        assert_ok(gran_step(sys, 1), sys);
+    }
+    const double held = (resident_unused() - before) / N;
+    gran_destroy(sys);
+    if (held > 8.0) fail_msg("the process holds %.1f bytes per particle that it does not use", held);
+#else
+    skip();
+#endif
+}
+
+int main(void) {
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_setups_give_memory_back),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
