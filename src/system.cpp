@@ -402,18 +402,18 @@ VelocityVerlet::Next System::setup(bool rebuild) {
         if (copy.empty()) std::fill(v.begin(), v.end(), 0.0);
         else std::copy(copy.begin(), copy.end(), v.begin());
     };
-    // The copies of forces and torques stay allocated while external forces are held: a
-    // coupled code changes them, and so sets up, every step, and fresh arrays fault in
-    // page by page (in this VM the copies took longer than the evaluation).
+    // The copies stay allocated while external forces are held: a coupled code changes
+    // them, and so sets up, every step, and fresh arrays fault in page by page (in this
+    // VM the copies took longer than the evaluation). Otherwise they are freed, and their
+    // pages go back to the kernel (see storage.hpp).
     struct Kept {
         System &s;
         ~Kept() {
-            if (!s.p_.external.empty()) return;
-            BulkVector<double>().swap(s.setup_force_);
-            BulkVector<double>().swap(s.setup_torque_);
+            if (s.p_.external.empty()) s.setup_copies_ = SetupCopies();
         }
     } kept{*this};
-    BulkVector<double> &force = setup_force_, &torque = setup_torque_, wall_shear;
+    BulkVector<double> &force = setup_copies_.force, &torque = setup_copies_.torque,
+                       &wall_shear = setup_copies_.wall_shear;
     copy_unless_zero(p_.force, force);
     copy_unless_zero(p_.torque, torque);
     copy_unless_zero(p_.wall_shear, wall_shear);
@@ -421,7 +421,8 @@ VelocityVerlet::Next System::setup(bool rebuild) {
     const size_t contacts = contacts_, wall_contacts = wall_contacts_;
     Tracker tracked;
     if (tracking_) tracked = tracker_;
-    SavedHistories saved;
+    SavedHistories &saved = setup_copies_.history;
+    saved.clear();
     VelocityVerlet::Next next;
     try {
         apply_pending_history();

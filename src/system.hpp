@@ -224,7 +224,11 @@ private:
     // next gran_step call starts with a setup evaluation on the list as it is (a coupled
     // code changes them every step, and a fresh, reordered list cost twenty steps of the chute).
     bool fields_changed_ = false;
-    BulkVector<double> setup_force_, setup_torque_; // the setup's copies (see setup())
+    // What a setup keeps to put back should its step be refused (see setup()).
+    struct SetupCopies {
+        BulkVector<double> force, torque, wall_shear;
+        SavedHistories history;
+    } setup_copies_;
 };
 
 } // namespace gran
