@@ -265,9 +265,10 @@ typedef struct {
  * mark through the warm-up (the setup: adding particles, the first neighbor build); the
  * high-water mark over the timed steps; and over one step that reorders storage with
  * all contacts' history to carry, as every 1000th step does (and the first step after
- * any change of state), which the timed steps do not reach. glibc keeps most freed
- * blocks resident, so the timed figure falls below the setup's only where the setup's
- * largest transient blocks were mmapped and have been returned. */
+ * any change of state), which the timed steps do not reach; then the RSS once that step
+ * has returned. glibc keeps small freed blocks resident (the library hands the pages of
+ * its large ones back), so the timed figure falls below the setup's only where the
+ * setup's transient blocks were large. */
 static void measure(const void *arg, void *out) {
     const job *jb = arg;
     result *r = out;
@@ -303,7 +304,7 @@ static void measure(const void *arg, void *out) {
     check(gran_set_skin(sys, 0.1), sys, "gran_set_skin"); /* unchanged, but a setup follows */
     check(gran_step(sys, 1), sys, "reordering step");
     r->peak_reorder = proc_status_bytes("VmHWM:");
-    r->bytes_after = (proc_status_bytes("VmRSS:") - r->baseline) / r->n;
+    r->bytes_after = (proc_status_bytes("VmRSS:") - r->baseline) / n;
     r->ns_total = 1e9 * elapsed / (n * jb->c.timed_steps);
     r->ns_best = 1e9 * best / (n * BLOCK_STEPS);
     r->bytes_timed = (r->peak_timed - r->baseline) / n;

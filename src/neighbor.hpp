@@ -74,9 +74,10 @@ private:
     uint32_t free_ = kNone; // the first free slot
 };
 
-// The history of one listed pair as it was before an evaluation changed it (one that
-// does not advance history takes no slots, so there was always one). Rows are below
-// 2^27 and entries below 2^32.
+// The history of one listed pair as it was before an evaluation changed it (only the
+// setup's evaluation saves, and one that does not advance history takes no slots, so
+// there was always one). Rows are below 2^27 (kMaxParticles) and entries below 2^32
+// (a build refuses more).
 struct SavedHistory {
     uint32_t row, entry;
     double shear[3];
@@ -228,5 +229,6 @@ private:
     BulkVector<uint32_t> spare_start_, spare_entry_, spare_slot_;
     double shift_[27][3] = {};
 };
+static_assert(NeighborList::kMaxParticles <= (uint64_t(1) << 32), "rows must fit SavedHistory::row");
 
 } // namespace gran

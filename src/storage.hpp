@@ -8,46 +8,31 @@
 // reordering of a million particles (50 bytes per particle) stayed resident, and the
 // setup's copies, mapped afresh, came on top. Handing the pages back before the block is
 // freed works whichever allocator serves operator new, since it touches only memory the
-// block still owns (malloc_trim() works on glibc's heap, whoever serves malloc).
+// block still owns; malloc_trim() would reach only glibc's own heap, and only when glibc
+// serves malloc.
 #pragma once
 
 #include <cstddef>
-#include <cstdint>
 #include <new>
 #include <vector>
 
-#if defined(__linux__)
-#include <sys/mman.h>
-#include <unistd.h>
-#endif
-
 namespace gran {
 
-// Hand the whole pages within [data, data + bytes) back to the kernel, for a block of
-// at least kReleasedAtLeast bytes that is about to be freed; its contents are lost
-// (reads give zeros). Smaller blocks are left to the allocator, which reuses them.
+// Hand the whole pages within a block of at least kReleasedAtLeast bytes back to the
+// kernel, just before the block is freed; its contents are lost. Smaller blocks are
+// left to the allocator, which reuses them resident.
 constexpr size_t kReleasedAtLeast = size_t(1) << 20;
-inline void release_pages(void *data, size_t bytes) noexcept {
-#if defined(__linux__) && defined(MADV_DONTNEED)
-    if (bytes < kReleasedAtLeast) return;
-    const size_t page = static_cast<size_t>(sysconf(_SC_PAGESIZE));
-    const uintptr_t begin = (reinterpret_cast<uintptr_t>(data) + page - 1) / page * page;
-    const uintptr_t end = (reinterpret_cast<uintptr_t>(data) + bytes) / page * page;
-    if (end > begin) madvise(reinterpret_cast<void *>(begin), end - begin, MADV_DONTNEED);
-#else
-    (void)data;
-    (void)bytes;
-#endif
-}
+void release_pages(void *data, size_t bytes) noexcept;
 
 template <class T> struct ReleasingAllocator {
+    static_assert(alignof(T) <= __STDCPP_DEFAULT_NEW_ALIGNMENT__, "operator new(size) ignores over-alignment");
     using value_type = T;
     ReleasingAllocator() = default;
     template <class U> ReleasingAllocator(const ReleasingAllocator<U> &) noexcept {}
     T *allocate(size_t n) { return static_cast<T *>(::operator new(n * sizeof(T))); }
     void deallocate(T *data, size_t n) noexcept {
-        release_pages(data, n * sizeof(T));
-        ::operator delete(data);
+        if (n * sizeof(T) >= kReleasedAtLeast) release_pages(data, n * sizeof(T));
+        ::operator delete(data, n * sizeof(T));
     }
     template <class U> bool operator==(const ReleasingAllocator<U> &) const noexcept { return true; }
     template <class U> bool operator!=(const ReleasingAllocator<U> &) const noexcept { return false; }

@@ -406,12 +406,12 @@ VelocityVerlet::Next System::setup(bool rebuild) {
     // them, and so sets up, every step, and fresh arrays fault in page by page (in this
     // VM the copies took longer than the evaluation). Otherwise they are freed, and their
     // pages go back to the kernel (see storage.hpp).
-    struct Kept {
+    struct FreedUnlessHeld {
         System &s;
-        ~Kept() {
+        ~FreedUnlessHeld() {
             if (s.p_.external.empty()) s.setup_copies_ = SetupCopies();
         }
-    } kept{*this};
+    } freed_unless_held{*this};
     BulkVector<double> &force = setup_copies_.force, &torque = setup_copies_.torque,
                        &wall_shear = setup_copies_.wall_shear;
     copy_unless_zero(p_.force, force);
@@ -665,6 +665,7 @@ void System::set_external(const double *f, const double *torque) {
 
 void System::clear_external() {
     std::vector<double>().swap(p_.external);
+    setup_copies_ = SetupCopies(); // kept only while forces are held (see setup())
     fields_changed_ = true;
 }
 

@@ -86,8 +86,9 @@ typedef struct {
     uint64_t seed;
 } lattice_fill;
 
-/* One sphere of density 1 in each cell of an n[0] x n[1] x n[2] lattice from the origin:
- * in a box of the lattice's size, pressed together where radius > spacing / 2. */
+/* One sphere of density 1 in each cell of an n[0] x n[1] x n[2] lattice from the origin,
+ * pressed together where radius > spacing / 2; the caller's box is the lattice's size,
+ * periodic where the lattice goes on. */
 static inline void add_lattice(gran_system *sys, const size_t n[3], const lattice_fill *fill) {
     const size_t count = n[0] * n[1] * n[2];
     double *x = calloc(3 * count, sizeof *x), *v = calloc(3 * count, sizeof *v);

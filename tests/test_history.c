@@ -493,7 +493,8 @@ static gran_system *sticking_lattice(void) {
     static const int periodic[3] = {1, 1, 1};
     gran_system *sys = make_system(lo, hi, periodic, 1e-4, GRAN_HOOKE_HISTORY, 2e5, 0.0, 10.0, 0);
     static const size_t cells[3] = {LATTICE_X, LATTICE_Y, LATTICE_Z};
-    const lattice_fill fill = {lattice_spacing, 0.02, {4.0, 1.5, 0.5}, 0.2, 0.5, 0.01, uniform, 99};
+    const lattice_fill fill = {.spacing = lattice_spacing, .jitter = 0.02, .drift = {4.0, 1.5, 0.5}, .spread = 0.2,
+                               .radius = 0.5, .radius_spread = 0.01, .uniform = uniform, .seed = 99};
     add_lattice(sys, cells, &fill);
     return sys;
 }

@@ -4,8 +4,10 @@
  * allocator's heap: glibc keeps freed blocks below its mmap threshold, which it raises
  * after each large free, and so held 55 bytes per particle of them in the scene below
  * (the bench's 1M bed: 50 after its reordering of step 1000). Read from /proc and
- * glibc's mallinfo2(); skipped elsewhere, and under Valgrind and the sanitizers
- * (GRAN_TEST_QUICK), whose own memory would be read. */
+ * glibc's mallinfo2(), so only where glibc's malloc serves the process as it is by
+ * default: skipped elsewhere, under Valgrind and the sanitizers (GRAN_TEST_QUICK, whose
+ * own memory would be read), with another allocator preloaded, and with glibc's
+ * perturbation of freed memory (which writes them all). */
 #include <stdarg.h>
 #include <stddef.h>
 #include <setjmp.h>
@@ -17,10 +19,28 @@
 #include "gran.h"
 #include "support.h"
 
-#if defined(__linux__) && defined(__GLIBC__) && (__GLIBC__ > 2 || __GLIBC_MINOR__ >= 33)
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+#define UNDER_SANITIZER 1
+#endif
+#endif
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define UNDER_SANITIZER 1
+#endif
+
+#if defined(__linux__) && defined(__GLIBC__) && (__GLIBC__ > 2 || __GLIBC_MINOR__ >= 33) && \
+    !defined(UNDER_SANITIZER)
 #define HAVE_MALLINFO2 1
 #include <malloc.h>
+#include <string.h>
+#include <sys/prctl.h>
 #include <unistd.h>
+
+/* Memory the allocations use, in bytes, as glibc counts it. */
+static double in_use(void) {
+    const struct mallinfo2 m = mallinfo2();
+    return (double)(m.uordblks + m.hblkhd);
+}
 
 /* What the process holds resident beyond what its allocations use, in bytes. */
 static double resident_unused(void) {
@@ -30,8 +50,13 @@ static double resident_unused(void) {
     const int read = fscanf(f, "%lu %lu", &size, &resident);
     fclose(f);
     assert_int_equal(read, 2);
-    const struct mallinfo2 m = mallinfo2();
-    return (double)resident * (double)sysconf(_SC_PAGESIZE) - (double)(m.uordblks + m.hblkhd);
+    return (double)resident * (double)sysconf(_SC_PAGESIZE) - in_use();
+}
+
+/* Whether glibc's malloc perturbs freed memory (writing it all) in this process. */
+static int perturbed(void) {
+    const char *tunables = getenv("GLIBC_TUNABLES");
+    return getenv("MALLOC_PERTURB_") != NULL || (tunables && strstr(tunables, "perturb"));
 }
 #endif
 
@@ -46,7 +71,8 @@ static gran_system *pressed_lattice(void) {
     gran_system *sys = make_system(lo, hi, periodic, 1e-4, GRAN_HOOKE_HISTORY, 2e5, 50.0, 0.5, 1);
     assert_ok(gran_set_skin(sys, 0.5), sys);
     static const size_t cells[3] = {NX, NY, NZ};
-    const lattice_fill fill = {spacing, 0.02, {0.0, 0.0, 0.0}, 0.1, 0.5, 0.0, splitmix_uniform, 7};
+    const lattice_fill fill = {.spacing = spacing, .jitter = 0.02, .drift = {0.0, 0.0, 0.0}, .spread = 0.1,
+                               .radius = 0.5, .radius_spread = 0.0, .uniform = splitmix_uniform, .seed = 7};
     add_lattice(sys, cells, &fill);
     return sys;
 }
@@ -57,9 +83,16 @@ static gran_system *pressed_lattice(void) {
 static void test_setups_give_memory_back(void **state) {
     (void)state;
 #if defined(HAVE_MALLINFO2)
-    if (test_quick()) skip();
-    const double before = resident_unused();
+    if (test_quick() || perturbed()) skip();
+    /* (transparent huge pages, where the system has them always, would fault the heap in
+       2 MiB at a time when small blocks are reused, and collapse pages handed back) */
+    prctl(PR_SET_THP_DISABLE, 1, 0, 0, 0);
+    const double before = resident_unused(), used_before = in_use();
     gran_system *sys = pressed_lattice();
+    if ((in_use() - used_before) / N < 100.0) { /* another allocator serves the library */
+        gran_destroy(sys);
+        skip();
+    }
     assert_ok(gran_step(sys, 10), sys);
     assert_true(gran_contact_count(sys) > 2 * (size_t)N);
     assert_true(gran_neighbor_count(sys) > 2 * gran_contact_count(sys));
@@ -68,6 +101,9 @@ static void test_setups_give_memory_back(void **state) {
         assert_ok(gran_step(sys, 1), sys);
     }
     const double held = (resident_unused() - before) / N;
+    printf("%d particles, %.2f contacts and %.2f listed pairs each: resident beyond what is in use "
+           "%.1f bytes per particle (at most 8)\n",
+           N, (double)gran_contact_count(sys) / N, (double)gran_neighbor_count(sys) / N, held);
     gran_destroy(sys);
     if (held > 8.0) fail_msg("the process holds %.1f bytes per particle that it does not use", held);
 #else
