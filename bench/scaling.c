@@ -7,8 +7,10 @@
  * repeats the tile 1x1, 4x2, 8x8 and 16x8 times in x and y (8000 to 1,024,000 particles),
  * warms up 100 steps and times 500 steps (200 above 64,000 particles) in blocks of 100.
  * The bed stays at rest, so the neighbor list is built once, in the setup: the timed steps
- * are force evaluation and integration only. Memory is also measured over one more step
- * that reorders storage, carrying every contact's history. Each case runs in a child process of its
+ * are force evaluation and integration only. Memory is also measured over the steps on to
+ * step 1000, whose scheduled reordering puts storage in cell order and carries every
+ * contact's history with it, and over one more step after a setup (which reorders too, and
+ * copies forces to put back should the step be refused). Each case runs in a child process of its
  * own, so that its memory figures do not depend on the cases before it; the cases run in
  * turn twice over, and each keeps its faster round. On one thread, all of them run on one
  * core, the one that ran a fixed loop fastest at the start (on Linux; see common.h).
@@ -32,7 +34,8 @@
 
 enum {
     TILE_NX = 20, TILE_NY = 20, LAYERS = 19, /* 20 x 20 x (19 + base) = 8000 per tile */
-    SETTLE_CHUNK = 2000, SETTLE_MAX = 40000, WARMUP_STEPS = 100, BLOCK_STEPS = 100
+    SETTLE_CHUNK = 2000, SETTLE_MAX = 40000, WARMUP_STEPS = 100, BLOCK_STEPS = 100,
+    SCHEDULED_REORDERING = 1000 /* the step the library reorders storage at (every 1000th) */
 };
 static const char *CACHE = "build/bench/bed-tile.state";
 /* z is open: the library's grid follows the particles along it, so its extent costs nothing */
@@ -59,10 +62,10 @@ typedef struct {
     size_t n;
     double contacts, neighbors, ke; /* per particle, after the timed steps */
     double ns_total, ns_best;       /* per particle-step: all timed steps, fastest block */
-    /* per particle, above the RSS before gran_create; after: the RSS once the step that
-       reorders has returned */
-    double bytes_timed, bytes_setup, bytes_reorder, bytes_after;
-    double baseline, peak_timed, peak_setup, peak_reorder; /* bytes */
+    /* per particle, above the RSS before gran_create; after: the RSS once the step after a
+       setup has returned */
+    double bytes_timed, bytes_setup, bytes_scheduled, bytes_reorder, bytes_after;
+    double baseline, peak_timed, peak_setup, peak_scheduled, peak_reorder; /* bytes */
 } result;
 
 static void *allocate_or_die(size_t bytes) {
@@ -263,12 +266,13 @@ typedef struct {
 
 /* One case, in its own process: the RSS before gran_create; the process's high-water
  * mark through the warm-up (the setup: adding particles, the first neighbor build); the
- * high-water mark over the timed steps; and over one step that reorders storage with
- * all contacts' history to carry, as every 1000th step does (and the first step after
- * any change of state), which the timed steps do not reach; then the RSS once that step
- * has returned. glibc keeps small freed blocks resident (the library hands the pages of
- * its large ones back), so the timed figure falls below the setup's only where the
- * setup's transient blocks were large. */
+ * high-water mark over the timed steps; over the steps on to step 1000, whose scheduled
+ * reordering puts storage in cell order with all contacts' history to carry, which the
+ * timed steps do not reach; and over one step after a setup (the first step after any
+ * change of state reorders too, and copies forces); then the RSS once that step has
+ * returned. glibc keeps small freed blocks resident (the library hands the pages of its
+ * large ones back), so the timed figure falls below the setup's only where the setup's
+ * transient blocks were large. */
 static void measure(const void *arg, void *out) {
     const job *jb = arg;
     result *r = out;
@@ -301,6 +305,10 @@ static void measure(const void *arg, void *out) {
     r->ke = (ket + ker) / n;
 
     reset_peak_rss();
+    check(gran_step(sys, SCHEDULED_REORDERING - WARMUP_STEPS - jb->c.timed_steps), sys, "steps to 1000");
+    r->peak_scheduled = proc_status_bytes("VmHWM:");
+
+    reset_peak_rss();
     check(gran_set_skin(sys, 0.1), sys, "gran_set_skin"); /* unchanged, but a setup follows */
     check(gran_step(sys, 1), sys, "reordering step");
     r->peak_reorder = proc_status_bytes("VmHWM:");
@@ -309,6 +317,7 @@ static void measure(const void *arg, void *out) {
     r->ns_best = 1e9 * best / (n * BLOCK_STEPS);
     r->bytes_timed = (r->peak_timed - r->baseline) / n;
     r->bytes_setup = (r->peak_setup - r->baseline) / n;
+    r->bytes_scheduled = (r->peak_scheduled - r->baseline) / n;
     r->bytes_reorder = (r->peak_reorder - r->baseline) / n;
     gran_destroy(sys);
     scratch_release(&s);
@@ -392,10 +401,13 @@ int main(void) {
            t.n, t.length[0], t.length[1], WARMUP_STEPS, BLOCK_STEPS);
     printf("ns/p-step: per particle-step over all timed steps, and over the fastest block\n"
            "bytes/p: RSS high-water mark less the RSS before gran_create, per particle: over the "
-           "timed steps, from gran_create on (with setup), and over a step that reorders;\n"
-           "  after: the RSS once that step has returned, less the RSS before gran_create\n");
-    printf("%9s %5s %5s %9s %10s %7s %9s %7s %7s %10s %8s %6s\n", "particles", "tiles", "steps", "KE/p",
-           "contacts/p", "neigh/p", "ns/p-step", "fastest", "bytes/p", "with setup", "reorder", "after");
+           "timed steps, from gran_create on (with setup),\n  over the steps on to step %d "
+           "(to %d: its scheduled reordering), and over a step after a setup (setup step);\n"
+           "  after: the RSS once that step has returned, less the RSS before gran_create\n",
+           SCHEDULED_REORDERING, SCHEDULED_REORDERING);
+    printf("%9s %5s %5s %9s %10s %7s %9s %7s %7s %10s %7s %10s %6s\n", "particles", "tiles", "steps", "KE/p",
+           "contacts/p", "neigh/p", "ns/p-step", "fastest", "bytes/p", "with setup", "to 1000", "setup step",
+           "after");
     /* The cases run in turn, twice over, and each keeps its faster round: load on a shared
        machine comes and goes over minutes, and would otherwise weigh on whichever size
        happened to run then. */
@@ -406,10 +418,11 @@ int main(void) {
             const job jb = {&t, CASES[k]};
             result measured;
             in_child(measure, &jb, &measured, sizeof measured);
-            printf("%9zu %2dx%-2d %5d %9.2g %10.3f %7.3f %9.1f %7.1f %7.0f %10.0f %8.0f %6.0f\n", measured.n,
-                   CASES[k].tiles_x, CASES[k].tiles_y, CASES[k].timed_steps, measured.ke,
+            printf("%9zu %2dx%-2d %5d %9.2g %10.3f %7.3f %9.1f %7.1f %7.0f %10.0f %7.0f %10.0f %6.0f\n",
+                   measured.n, CASES[k].tiles_x, CASES[k].tiles_y, CASES[k].timed_steps, measured.ke,
                    measured.contacts, measured.neighbors, measured.ns_total, measured.ns_best,
-                   measured.bytes_timed, measured.bytes_setup, measured.bytes_reorder, measured.bytes_after);
+                   measured.bytes_timed, measured.bytes_setup, measured.bytes_scheduled, measured.bytes_reorder,
+                   measured.bytes_after);
             if (round == 0 || measured.ns_best < r[k].ns_best) r[k] = measured;
         }
     tile_release(&t);
@@ -422,10 +435,13 @@ int main(void) {
     printf("slowest / fastest ns per particle-step (fastest blocks, the faster round of each): %.2f  (target <= 1.3)\n",
            slowest / fastest);
     const result *largest = &r[runs - 1];
-    printf("bytes per particle at %zu particles: %.0f over the timed steps, %.0f with setup, %.0f "
-           "at a reordering, %.0f after it (target <= 300 at 1M; RSS %.1f MiB before the system, peak %.1f MiB)\n",
-           largest->n, largest->bytes_timed, largest->bytes_setup, largest->bytes_reorder, largest->bytes_after,
+    printf("bytes per particle at %zu particles: %.0f over the timed steps, %.0f with setup, %.0f at the "
+           "reordering of step %d, %.0f at a step after a setup, %.0f after it (target <= 300 at 1M; RSS %.1f "
+           "MiB before the system, peak %.1f MiB)\n",
+           largest->n, largest->bytes_timed, largest->bytes_setup, largest->bytes_scheduled, SCHEDULED_REORDERING,
+           largest->bytes_reorder, largest->bytes_after,
            largest->baseline / 1048576.0,
-           fmax(fmax(largest->peak_timed, largest->peak_setup), largest->peak_reorder) / 1048576.0);
+           fmax(fmax(fmax(largest->peak_timed, largest->peak_setup), largest->peak_scheduled), largest->peak_reorder) /
+               1048576.0);
     return 0;
 }

@@ -60,6 +60,7 @@ static int perturbed(void) {
 }
 #endif
 
+#if defined(HAVE_MALLINFO2)
 /* A periodic lattice of 294,912 spheres pressed together, with a skin that lists each
  * particle's next-nearest neighbours too (nine listed pairs a particle, three touching,
  * as in a bed), large enough that every array the library takes and frees per
@@ -76,6 +77,7 @@ static gran_system *pressed_lattice(void) {
     add_lattice(sys, cells, &fill);
     return sys;
 }
+#endif
 
 /* Four setups in turn (a setter, then a step), each reordering the particles with the
  * history of about three contacts a particle: the process then holds resident at most
