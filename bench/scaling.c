@@ -305,7 +305,7 @@ static void measure(const void *arg, void *out) {
     r->ke = (ket + ker) / n;
 
     reset_peak_rss();
-    check(gran_step(sys, SCHEDULED_REORDERING - WARMUP_STEPS - jb->c.timed_steps), sys, "steps to 1000");
+    check(gran_step(sys, SCHEDULED_REORDERING - gran_current_step(sys)), sys, "steps to 1000");
     r->peak_scheduled = proc_status_bytes("VmHWM:");
 
     reset_peak_rss();

@@ -1,7 +1,8 @@
 // Storage for the large arrays that are freed and taken again while a system steps: the
 // neighbor list's, its history pools', a build's bins, a reordering's indices, a setup's
 // copies of forces. They come from operator new like any other memory, but before a
-// large block is freed, its whole pages are handed back to the kernel.
+// large block is freed, its pages (all but the one its first byte is on) are handed back
+// to the kernel.
 //
 // glibc keeps a freed block resident when it came from its heap, which it does for
 // blocks below a threshold that it raises after each large free: the temporaries of a
@@ -18,9 +19,10 @@
 
 namespace gran {
 
-// Hand the whole pages within a block of at least kReleasedAtLeast bytes back to the
-// kernel, just before the block is freed; its contents are lost. Smaller blocks are
-// left to the allocator, which reuses them resident.
+// Hand the pages of a block of at least kReleasedAtLeast bytes back to the kernel (the
+// whole pages within it, but the one its first byte is on), just before the block is
+// freed; its contents are lost. Smaller blocks are left to the allocator, which reuses
+// them resident.
 constexpr size_t kReleasedAtLeast = size_t(1) << 20;
 void release_pages(void *data, size_t bytes) noexcept;
 
@@ -31,8 +33,12 @@ template <class T> struct ReleasingAllocator {
     template <class U> ReleasingAllocator(const ReleasingAllocator<U> &) noexcept {}
     T *allocate(size_t n) { return static_cast<T *>(::operator new(n * sizeof(T))); }
     void deallocate(T *data, size_t n) noexcept {
-        if (n * sizeof(T) >= kReleasedAtLeast) release_pages(data, n * sizeof(T));
+        release_pages(data, n * sizeof(T));
+#if defined(__cpp_sized_deallocation) // (clang before 19 leaves it off by default)
         ::operator delete(data, n * sizeof(T));
+#else
+        ::operator delete(data);
+#endif
     }
     template <class U> bool operator==(const ReleasingAllocator<U> &) const noexcept { return true; }
     template <class U> bool operator!=(const ReleasingAllocator<U> &) const noexcept { return false; }

@@ -63,8 +63,8 @@ static int perturbed(void) {
 #if defined(HAVE_MALLINFO2)
 /* A periodic lattice of 294,912 spheres pressed together, with a skin that lists each
  * particle's next-nearest neighbours too (nine listed pairs a particle, three touching,
- * as in a bed), large enough that every array the library takes and frees per
- * particle or pair is above a MiB. */
+ * as in a bed), large enough that the arrays the library takes and frees per pair, and
+ * the copies of forces, are above a MiB. */
 enum { NX = 64, NY = 64, NZ = 72, N = NX * NY * NZ };
 static gran_system *pressed_lattice(void) {
     const double spacing = 0.98, lo[3] = {0, 0, 0}, hi[3] = {NX * spacing, NY * spacing, NZ * spacing};
@@ -81,7 +81,8 @@ static gran_system *pressed_lattice(void) {
 
 /* Four setups in turn (a setter, then a step), each reordering the particles with the
  * history of about three contacts a particle: the process then holds resident at most
- * 8 bytes per particle more than its allocations use. */
+ * 8 bytes per particle more than its allocations use. (The figure reads below zero,
+ * since mapped blocks count whole though not all their pages are touched.) */
 static void test_setups_give_memory_back(void **state) {
     (void)state;
 #if defined(HAVE_MALLINFO2)
