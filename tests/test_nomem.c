@@ -177,9 +177,9 @@ static void test_step_runs_out(void **state) {
     step_runs_out(1, 0);
 }
 
-/* A balance within 1e-8 of the scale after each (the worst seen is 4e-9, where the floor
- * acts): a step cut short once left gravity's half kick unbalanced (4e-4 of it), and once
- * booked a partial evaluation's springs. */
+/* A balance within 1e-8 of the scale after each (the worst seen is 4e-9): a step cut
+ * short once left gravity's half kick unbalanced (4e-4 of it), and once booked a partial
+ * evaluation's springs. */
 static void test_step_runs_out_mid_step(void **state) {
     (void)state;
     step_runs_out(1, 1);
