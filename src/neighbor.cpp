@@ -1,6 +1,7 @@
 #include "neighbor.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <optional>
@@ -458,6 +459,43 @@ void NeighborList::reorder(Particles &p, const BulkVector<uint32_t> &order) {
     xhold_.clear(); // to be rebuilt (its storage is kept)
 }
 
+void NeighborList::condense(size_t threads) {
+    // Written into the spare arrays, and the full arrays become the spares, as in
+    // reorder(); the spare row starts are then the full list's. Each entry with history
+    // holds a slot of its row block's pool of its own, so the slots a pool has in use
+    // tell where each block's entries go, and the blocks are condensed in parallel.
+    const size_t n = rows();
+    const RowBlocks blocks(n);
+    std::vector<size_t> first(blocks.count() + 1, 0);
+    for (size_t b = 0; b < blocks.count(); ++b) first[b + 1] = first[b] + pools_[b].slots() - pools_[b].free_slots();
+    BulkVector<uint32_t> &start = spare_start_, &entry = spare_entry_, &slot = spare_slot_;
+    fit(start, n + 1);
+    fit(entry, first.back());
+    fit(slot, first.back());
+    std::atomic<bool> miscounted{false};
+    for_pieces(threads, blocks.count(), [&](size_t, size_t first_block, size_t last_block) {
+        for (size_t b = first_block; b < last_block; ++b) {
+            size_t at = first[b];
+            const size_t end = first[b + 1];
+            for (size_t i = blocks.begin(b); i < blocks.end(b); ++i) {
+                start[i] = uint32_t(at);
+                // (written whether kept or not: a branch on it mispredicted often)
+                for (uint32_t e = row_start_[i]; e < row_start_[i + 1] && at < end; ++e) {
+                    entry[at] = entry_[e];
+                    slot[at] = slot_[e];
+                    at += slot_[e] != kNoHistory;
+                }
+            }
+            if (at != end) miscounted = true;
+        }
+    }, 1);
+    if (miscounted) fail(GRAN_ERR_INTERNAL, "a history pool's slots in use do not match its list entries");
+    start[n] = uint32_t(first.back());
+    entry_.swap(entry);
+    slot_.swap(slot);
+    row_start_.swap(start);
+}
+
 void NeighborList::build(const Particles &p, const Box &box, double skin, bool keep_history,
                          size_t threads) {
     const size_t n = p.size();
@@ -469,6 +507,9 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     // sorted by partner: the slots stay where they are.
     const bool merge = keep_history && !slot_.empty() && rows() == n && carried_.empty();
     if (!merge) release(p);
+    // The old list's pairs with history are all the merge needs of it: kept alone, they
+    // let the new list be written into the old list's arrays.
+    else if (complete) condense(threads);
     for (int code = 0; code < 27; ++code) {
         const int s[3] = {code % 3 - 1, (code / 3) % 3 - 1, code / 9 - 1};
         for (int a = 0; a < 3; ++a) shift_[code][a] = s[a] == 0 ? 0.0 : s[a] * box.length(a);
@@ -506,11 +547,12 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     // Where each row's pairs are expected to begin: where they began in the last list, or,
     // when the rows have changed (the first build, a reordering, particles added or
     // removed), as a sample of the rows finds them.
-    const bool same_rows = complete && row_start_.size() == n + 1;
+    const uint32_t *last_start = merge ? spare_start_.data() : row_start_.data(); // (see condense())
+    const bool same_rows = complete && (merge ? spare_start_ : row_start_).size() == n + 1;
     const std::vector<size_t> sampled =
         same_rows ? std::vector<size_t>() : sample_rows(p, g, *bins, values, shift_, skin, threads);
     const auto last_offset = [&](size_t row) {
-        return same_rows ? size_t(row_start_[row]) : sampled_offset(sampled, n, row);
+        return same_rows ? size_t(last_start[row]) : sampled_offset(sampled, n, row);
     };
     const size_t last_size = last_offset(n);
     // The parts hold like shares of the work, as the last list's pairs and one per row

@@ -51,27 +51,26 @@ public:
         const uint32_t s = free_;
         std::memcpy(&free_, &shear_[3 * size_t(s)], sizeof free_);
         std::fill_n(&shear_[3 * size_t(s)], 3, 0.0);
+        --free_count_;
         return s;
     }
     // Hand a slot back; never allocates.
     void give(uint32_t s) {
         std::memcpy(&shear_[3 * size_t(s)], &free_, sizeof free_);
         free_ = s;
+        ++free_count_;
     }
     double *shear(uint32_t s) { return &shear_[3 * size_t(s)]; }
     const double *shear(uint32_t s) const { return &shear_[3 * size_t(s)]; }
     size_t slots() const { return shear_.size() / 3; }
-    size_t free_slots() const { // (walks the free slots)
-        size_t count = 0;
-        for (uint32_t s = free_; s != kNone; std::memcpy(&s, &shear_[3 * size_t(s)], sizeof s)) ++count;
-        return count;
-    }
+    size_t free_slots() const { return free_count_; }
     void reserve(size_t n) { shear_.reserve(3 * n); }
 
 private:
     static constexpr uint32_t kNone = UINT32_MAX;
     BulkVector<double> shear_;
     uint32_t free_ = kNone; // the first free slot
+    size_t free_count_ = 0; // (a walk of the free slots took 100 ms a build at a million particles)
 };
 
 // The history of one listed pair as it was before an evaluation changed it (only the
@@ -209,6 +208,8 @@ public:
 
 private:
     bool carries_history(size_t i, size_t e) const; // entry e of row i has nonzero history
+    // Keep only the entries with history, for a build to merge with (see build()).
+    void condense(size_t threads);
 
     // History of a touching pair set aside across a rebuild: lo < hi are the
     // pair's ids, and shear belongs to the orientation del = x_lo - x_hi.
