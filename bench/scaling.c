@@ -10,7 +10,10 @@
  * are force evaluation and integration only. Memory is also measured over the steps on to
  * step 1000, whose scheduled reordering puts storage in cell order and carries every
  * contact's history with it, and over one more step after a setup (which reorders too, and
- * copies forces to put back should the step be refused). Each case runs in a child process of its
+ * copies forces to put back should the step be refused). Then the bed is stirred: each free
+ * particle is given a random velocity of up to 20 d/t per axis, so that its list is rebuilt
+ * every 15 to 20 steps, and memory is measured over 200 steps of that, a setup's excepted.
+ * Each case runs in a child process of its
  * own, so that its memory figures do not depend on the cases before it; the cases run in
  * turn twice over, and each keeps its faster round. On one thread, all of them run on one
  * core, the one that ran a fixed loop fastest at the start (on Linux; see common.h).
@@ -35,7 +38,8 @@
 enum {
     TILE_NX = 20, TILE_NY = 20, LAYERS = 19, /* 20 x 20 x (19 + base) = 8000 per tile */
     SETTLE_CHUNK = 2000, SETTLE_MAX = 40000, WARMUP_STEPS = 100, BLOCK_STEPS = 100,
-    SCHEDULED_REORDERING = 1000 /* the step the library reorders storage at (every 1000th) */
+    SCHEDULED_REORDERING = 1000, /* the step the library reorders storage at (every 1000th) */
+    STIRRED_STEPS = 200
 };
 static const char *CACHE = "build/bench/bed-tile.state";
 /* z is open: the library's grid follows the particles along it, so its extent costs nothing */
@@ -65,7 +69,9 @@ typedef struct {
     /* per particle, above the RSS before gran_create; after: the RSS once the step after a
        setup has returned */
     double bytes_timed, bytes_setup, bytes_scheduled, bytes_reorder, bytes_after;
-    double baseline, peak_timed, peak_setup, peak_scheduled, peak_reorder; /* bytes */
+    /* stirred: over the stirred steps, and its RSS after them; builds: the stirred steps' */
+    double bytes_stirred, bytes_after_stirred, builds_stirred;
+    double baseline, peak_timed, peak_setup, peak_scheduled, peak_reorder, peak_stirred; /* bytes */
 } result;
 
 static void *allocate_or_die(size_t bytes) {
@@ -264,13 +270,26 @@ typedef struct {
     scale c;
 } job;
 
+/* Give each free particle of the bed (ids in the order add_tiles() added them) a random
+ * velocity of up to vmax per axis, and take the step that sets up after it. */
+static void stir(gran_system *sys, const tile *t, double vmax) {
+    const size_t n = gran_count(sys);
+    double *v = allocate_or_die(3 * n * sizeof(double));
+    for (size_t i = 0; i < n; ++i)
+        for (int d = 0; d < 3; ++d) v[3 * i + d] = t->frozen[i % t->n] ? 0.0 : vmax * (2.0 * uniform() - 1.0);
+    check(gran_set_velocities(sys, v, n), sys, "gran_set_velocities");
+    free(v);
+    check(gran_step(sys, 1), sys, "the step after stirring");
+}
+
 /* One case, in its own process: the RSS before gran_create; the process's high-water
  * mark through the warm-up (the setup: adding particles, the first neighbor build); the
  * high-water mark over the timed steps; over the steps on to step 1000, whose scheduled
  * reordering puts storage in cell order with all contacts' history to carry, which the
  * timed steps do not reach; and over one step after a setup (the first step after any
  * change of state reorders too, and copies forces); then the RSS once that step has
- * returned. glibc keeps small freed blocks resident (the library hands the pages of its
+ * returned; over the stirred steps, which rebuild, and the RSS after them. glibc keeps
+ * small freed blocks resident (the library hands the pages of its
  * large ones back), so the timed figure falls below the setup's only where the setup's
  * transient blocks were large. */
 static void measure(const void *arg, void *out) {
@@ -313,6 +332,17 @@ static void measure(const void *arg, void *out) {
     check(gran_step(sys, 1), sys, "reordering step");
     r->peak_reorder = proc_status_bytes("VmHWM:");
     r->bytes_after = (proc_status_bytes("VmRSS:") - r->baseline) / n;
+
+    stir(sys, jb->t, 20.0);
+    reset_peak_rss();
+    gran_profile before, stirred;
+    check(gran_get_profile(sys, &before), sys, "gran_get_profile");
+    check(gran_step(sys, STIRRED_STEPS - 1), sys, "stirred steps");
+    check(gran_get_profile(sys, &stirred), sys, "gran_get_profile");
+    r->peak_stirred = proc_status_bytes("VmHWM:");
+    r->builds_stirred = (double)(stirred.neighbor_builds - before.neighbor_builds);
+    r->bytes_stirred = (r->peak_stirred - r->baseline) / n;
+    r->bytes_after_stirred = (proc_status_bytes("VmRSS:") - r->baseline) / n;
     r->ns_total = 1e9 * elapsed / (n * jb->c.timed_steps);
     r->ns_best = 1e9 * best / (n * BLOCK_STEPS);
     r->bytes_timed = (r->peak_timed - r->baseline) / n;
@@ -403,11 +433,13 @@ int main(void) {
            "bytes/p: RSS high-water mark less the RSS before gran_create, per particle: over the "
            "timed steps, from gran_create on (with setup),\n  over the steps on to step %d "
            "(to %d: its scheduled reordering), and over a step after a setup (setup step);\n"
-           "  after: the RSS once that step has returned, less the RSS before gran_create\n",
-           SCHEDULED_REORDERING, SCHEDULED_REORDERING);
-    printf("%9s %5s %5s %9s %10s %7s %9s %7s %7s %10s %7s %10s %6s\n", "particles", "tiles", "steps", "KE/p",
+           "  after: the RSS once that step has returned, less the RSS before gran_create;\n"
+           "  stirred: over %d steps once free particles move at up to 20 d/t per axis (the setup's "
+           "step excepted), with the builds they took, and the RSS after them\n",
+           SCHEDULED_REORDERING, SCHEDULED_REORDERING, STIRRED_STEPS - 1);
+    printf("%9s %5s %5s %9s %10s %7s %9s %7s %7s %10s %7s %10s %6s %7s %6s %6s\n", "particles", "tiles", "steps", "KE/p",
            "contacts/p", "neigh/p", "ns/p-step", "fastest", "bytes/p", "with setup", "to 1000", "setup step",
-           "after");
+           "after", "stirred", "builds", "after");
     /* The cases run in turn, twice over, and each keeps its faster round: load on a shared
        machine comes and goes over minutes, and would otherwise weigh on whichever size
        happened to run then. */
@@ -418,11 +450,11 @@ int main(void) {
             const job jb = {&t, CASES[k]};
             result measured;
             in_child(measure, &jb, &measured, sizeof measured);
-            printf("%9zu %2dx%-2d %5d %9.2g %10.3f %7.3f %9.1f %7.1f %7.0f %10.0f %7.0f %10.0f %6.0f\n",
+            printf("%9zu %2dx%-2d %5d %9.2g %10.3f %7.3f %9.1f %7.1f %7.0f %10.0f %7.0f %10.0f %6.0f %7.0f %6.0f %6.0f\n",
                    measured.n, CASES[k].tiles_x, CASES[k].tiles_y, CASES[k].timed_steps, measured.ke,
                    measured.contacts, measured.neighbors, measured.ns_total, measured.ns_best,
                    measured.bytes_timed, measured.bytes_setup, measured.bytes_scheduled, measured.bytes_reorder,
-                   measured.bytes_after);
+                   measured.bytes_after, measured.bytes_stirred, measured.builds_stirred, measured.bytes_after_stirred);
             if (round == 0 || measured.ns_best < r[k].ns_best) r[k] = measured;
         }
     tile_release(&t);
@@ -436,12 +468,12 @@ int main(void) {
            slowest / fastest);
     const result *largest = &r[runs - 1];
     printf("bytes per particle at %zu particles: %.0f over the timed steps, %.0f with setup, %.0f at the "
-           "reordering of step %d, %.0f at a step after a setup, %.0f after it (target <= 300 at 1M; RSS %.1f "
-           "MiB before the system, peak %.1f MiB)\n",
+           "reordering of step %d, %.0f at a step after a setup, %.0f after it, %.0f stirred and %.0f after "
+           "(target <= 300 at 1M; RSS %.1f MiB before the system, peak %.1f MiB)\n",
            largest->n, largest->bytes_timed, largest->bytes_setup, largest->bytes_scheduled, SCHEDULED_REORDERING,
-           largest->bytes_reorder, largest->bytes_after,
+           largest->bytes_reorder, largest->bytes_after, largest->bytes_stirred, largest->bytes_after_stirred,
            largest->baseline / 1048576.0,
-           fmax(fmax(fmax(largest->peak_timed, largest->peak_setup), largest->peak_scheduled), largest->peak_reorder) /
-               1048576.0);
+           fmax(fmax(fmax(fmax(largest->peak_timed, largest->peak_setup), largest->peak_scheduled),
+                     largest->peak_reorder), largest->peak_stirred) / 1048576.0);
     return 0;
 }
