@@ -12,7 +12,7 @@
  * contact's history with it, and over one more step after a setup (which reorders too, and
  * copies forces to put back should the step be refused). Then the bed is stirred: each free
  * particle is given a random velocity of up to 20 d/t per axis, so that its list is rebuilt
- * every 15 to 20 steps, and memory is measured over 200 steps of that, a setup's excepted.
+ * every 15 to 20 steps, and memory is measured over the 199 steps after the setup that follows.
  * Each case runs in a child process of its
  * own, so that its memory figures do not depend on the cases before it; the cases run in
  * turn twice over, and each keeps its faster round. On one thread, all of them run on one
@@ -435,11 +435,11 @@ int main(void) {
            "(to %d: its scheduled reordering), and over a step after a setup (setup step);\n"
            "  after: the RSS once that step has returned, less the RSS before gran_create;\n"
            "  stirred: over %d steps once free particles move at up to 20 d/t per axis (the setup's "
-           "step excepted), with the builds they took, and the RSS after them\n",
+           "step excepted), with the builds they took;\n  held: the RSS after them, less the RSS before gran_create\n",
            SCHEDULED_REORDERING, SCHEDULED_REORDERING, STIRRED_STEPS - 1);
     printf("%9s %5s %5s %9s %10s %7s %9s %7s %7s %10s %7s %10s %6s %7s %6s %6s\n", "particles", "tiles", "steps", "KE/p",
            "contacts/p", "neigh/p", "ns/p-step", "fastest", "bytes/p", "with setup", "to 1000", "setup step",
-           "after", "stirred", "builds", "after");
+           "after", "stirred", "builds", "held");
     /* The cases run in turn, twice over, and each keeps its faster round: load on a shared
        machine comes and goes over minutes, and would otherwise weigh on whichever size
        happened to run then. */

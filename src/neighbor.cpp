@@ -479,10 +479,13 @@ void NeighborList::condense(size_t threads) {
             const size_t end = first[b + 1];
             for (size_t i = blocks.begin(b); i < blocks.end(b); ++i) {
                 start[i] = uint32_t(at);
-                // (written whether kept or not: a branch on it mispredicted often)
-                for (uint32_t e = row_start_[i]; e < row_start_[i + 1] && at < end; ++e) {
-                    entry[at] = entry_[e];
-                    slot[at] = slot_[e];
+                // (written whether kept or not: a branch on it mispredicted often; counted
+                // on past the block's room, so that a miscount either way is found)
+                for (uint32_t e = row_start_[i]; e < row_start_[i + 1]; ++e) {
+                    if (at < end) {
+                        entry[at] = entry_[e];
+                        slot[at] = slot_[e];
+                    }
                     at += slot_[e] != kNoHistory;
                 }
             }
@@ -502,6 +505,17 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     // a list built at the last build's positions (not one that a reordering or a failed
     // build left), whose rows tell where the new ones begin
     const bool complete = !xhold_.empty();
+    // The positions in bin order borrow the held positions' storage: the comparison with
+    // them is made before a build, and they are written again once nothing can fail. A
+    // build that fails leaves none (the call that failed sets up again anyway), so that
+    // a list never holds positions other than those it was built at, whole or condensed.
+    struct Held {
+        std::vector<double> &x;
+        bool written = false;
+        ~Held() {
+            if (!written) x.clear();
+        }
+    } held{xhold_};
     // Without a reordering since the last build, row i is still particle i's, and the
     // history of each pair can be carried over by merging the old and new rows, both
     // sorted by partner: the slots stay where they are.
@@ -518,17 +532,6 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     // (freed after the search, before the list's arrays are completed and the history
     // pools reserved, so that they are not part of the build's peak)
     std::optional<Bins> bins(std::in_place, p, g, false);
-    // The positions in bin order borrow the held positions' storage: the comparison with
-    // them is made before a build, and they are written again once nothing can fail. A
-    // build that fails leaves none (the call that failed sets up again anyway), so that
-    // a list never holds positions other than those it was built at.
-    struct Held {
-        std::vector<double> &x;
-        bool written = false;
-        ~Held() {
-            if (!written) x.clear();
-        }
-    } held{xhold_};
     const SearchBins values = bin_values(p, *bins, xhold_);
 
     // The rows are searched in contiguous parts, four per thread, which the threads take
