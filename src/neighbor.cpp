@@ -374,7 +374,9 @@ void NeighborList::release(const Particles &p) {
         }
     retire(entry_, spare_entry_);
     retire(slot_, spare_slot_);
-    retire(row_start_, spare_start_);
+    // (the old row starts become the spare, by which a build places its parts)
+    spare_start_.swap(row_start_);
+    BulkVector<uint32_t>().swap(row_start_);
     xhold_.clear(); // (its storage is kept, for the positions in bin order)
     std::vector<HistoryPool>().swap(pools_);
 }
@@ -536,9 +538,10 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
 
     // The rows are searched in contiguous parts, four per thread, which the threads take
     // as they finish (for_pieces()), so that a slower core searches fewer. The new list is
-    // written into the spare arrays, which stay mapped from build to build (in a VM a page
-    // fault costs more than copying the page): each part into a region placed where its
-    // rows were in the last list, with a margin, and the regions are then closed up in place.
+    // written into the spare arrays, after condense() or a reordering the last list's own,
+    // which so stay mapped from build to build (in a VM a page fault costs more than
+    // copying the page): each part into a region placed where its rows were in the last
+    // list, with a margin, and the regions are then closed up in place.
     const RowBlocks blocks(n);
     struct alignas(64) Part { // on lines of its own, as each thread writes its part at every row
         PartRows rows;
@@ -550,12 +553,12 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     // Where each row's pairs are expected to begin: where they began in the last list, or,
     // when the rows have changed (the first build, a reordering, particles added or
     // removed), as a sample of the rows finds them.
-    const uint32_t *last_start = merge ? spare_start_.data() : row_start_.data(); // (see condense())
-    const bool same_rows = complete && (merge ? spare_start_ : row_start_).size() == n + 1;
+    // (a complete list was condensed or released above: its row starts are the spare's)
+    const bool same_rows = complete && spare_start_.size() == n + 1;
     const std::vector<size_t> sampled =
         same_rows ? std::vector<size_t>() : sample_rows(p, g, *bins, values, shift_, skin, threads);
     const auto last_offset = [&](size_t row) {
-        return same_rows ? size_t(last_start[row]) : sampled_offset(sampled, n, row);
+        return same_rows ? size_t(spare_start_[row]) : sampled_offset(sampled, n, row);
     };
     const size_t last_size = last_offset(n);
     // The parts hold like shares of the work, as the last list's pairs and one per row

@@ -225,8 +225,8 @@ private:
     bool malformed_history_ = false; // a checkpoint's history did not fit its list
     std::vector<double> xhold_;    // positions at the last build
     BulkVector<CarriedHistory> carried_;
-    // Storage for the next build, kept mapped (see build()), and for reorder()'s list of
-    // touching pairs; the contents do not matter.
+    // Storage for the next build, kept mapped (see build()), and for the list of the
+    // touching pairs that reorder() and condense() write; the contents do not matter.
     BulkVector<uint32_t> spare_start_, spare_entry_, spare_slot_;
     double shift_[27][3] = {};
 };
