@@ -39,7 +39,7 @@ enum {
     TILE_NX = 20, TILE_NY = 20, LAYERS = 19, /* 20 x 20 x (19 + base) = 8000 per tile */
     SETTLE_CHUNK = 2000, SETTLE_MAX = 40000, WARMUP_STEPS = 100, BLOCK_STEPS = 100,
     SCHEDULED_REORDERING = 1000, /* the step the library reorders storage at (every 1000th) */
-    STIRRED_STEPS = 200
+    STIRRED_STEPS = 199 /* measured, after the step that sets up once the bed is stirred */
 };
 static const char *CACHE = "build/bench/bed-tile.state";
 /* z is open: the library's grid follows the particles along it, so its extent costs nothing */
@@ -337,7 +337,7 @@ static void measure(const void *arg, void *out) {
     reset_peak_rss();
     gran_profile before, stirred;
     check(gran_get_profile(sys, &before), sys, "gran_get_profile");
-    check(gran_step(sys, STIRRED_STEPS - 1), sys, "stirred steps");
+    check(gran_step(sys, STIRRED_STEPS), sys, "stirred steps");
     check(gran_get_profile(sys, &stirred), sys, "gran_get_profile");
     r->peak_stirred = proc_status_bytes("VmHWM:");
     r->builds_stirred = (double)(stirred.neighbor_builds - before.neighbor_builds);
@@ -436,7 +436,7 @@ int main(void) {
            "  after: the RSS once that step has returned, less the RSS before gran_create;\n"
            "  stirred: over %d steps once free particles move at up to 20 d/t per axis (the setup's "
            "step excepted), with the builds they took;\n  held: the RSS after them, less the RSS before gran_create\n",
-           SCHEDULED_REORDERING, SCHEDULED_REORDERING, STIRRED_STEPS - 1);
+           SCHEDULED_REORDERING, SCHEDULED_REORDERING, STIRRED_STEPS);
     printf("%9s %5s %5s %9s %10s %7s %9s %7s %7s %10s %7s %10s %6s %7s %6s %6s\n", "particles", "tiles", "steps", "KE/p",
            "contacts/p", "neigh/p", "ns/p-step", "fastest", "bytes/p", "with setup", "to 1000", "setup step",
            "after", "stirred", "builds", "held");

@@ -455,9 +455,7 @@ void NeighborList::reorder(Particles &p, const BulkVector<uint32_t> &order) {
     for (size_t i = 0; i < n; ++i) // as a build leaves rows
         sort_by_partner<true>(entry.data() + start[i], slot.data() + start[i], start[i + 1] - start[i]);
     p.permute(order, scratch);
-    entry_.swap(entry);
-    slot_.swap(slot);
-    row_start_.swap(start);
+    swap_spares();
     xhold_.clear(); // to be rebuilt (its storage is kept)
 }
 
@@ -496,9 +494,7 @@ void NeighborList::condense(size_t threads) {
     }, 1);
     if (miscounted) fail(GRAN_ERR_INTERNAL, "a history pool's slots in use do not match its list entries");
     start[n] = uint32_t(first.back());
-    entry_.swap(entry);
-    slot_.swap(slot);
-    row_start_.swap(start);
+    swap_spares();
 }
 
 void NeighborList::build(const Particles &p, const Box &box, double skin, bool keep_history,
@@ -673,17 +669,16 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
         for (const Part &part : parts)
             for (const auto &[block, s] : part.vanished) pools[block].give(s);
     }
-    row_start_.swap(start);
-    entry_.swap(entry);
-    slot_.swap(slot);
+    swap_spares();
     pools_.swap(pools);
     malformed_history_ = false;
     for_pieces(threads, n, [&](size_t, size_t begin, size_t end) {
         std::copy(p.x.begin() + 3 * begin, p.x.begin() + 3 * end, xhold_.begin() + 3 * begin);
     });
     held.written = true;
-    // spares too small for the next list (after a reordering, the list of the touching
-    // pairs alone), or for arrays not kept (slots without history), would only hold memory
+    // spares too small for the next list (after a reordering or condense(), the list of
+    // the touching pairs alone), or for arrays not kept (slots without history), would only
+    // hold memory
     for (auto [spare, used] : {std::pair{&spare_entry_, &entry_}, {&spare_slot_, &slot_}, {&spare_start_, &row_start_}})
         if (spare->capacity() < used->size() / 2 || used->empty()) BulkVector<uint32_t>().swap(*spare);
     BulkVector<CarriedHistory>().swap(carried_);

@@ -210,6 +210,12 @@ private:
     bool carries_history(size_t i, size_t e) const; // entry e of row i has nonzero history
     // Keep only the entries with history, for a build to merge with (see build()).
     void condense(size_t threads);
+    // The spare arrays become the list's, and the list's the spares.
+    void swap_spares() {
+        row_start_.swap(spare_start_);
+        entry_.swap(spare_entry_);
+        slot_.swap(spare_slot_);
+    }
 
     // History of a touching pair set aside across a rebuild: lo < hi are the
     // pair's ids, and shear belongs to the orientation del = x_lo - x_hi.
