@@ -381,14 +381,14 @@ void NeighborList::release(const Particles &p) {
     std::vector<HistoryPool>().swap(pools_);
 }
 
-void NeighborList::reorder(Particles &p, const BulkVector<uint32_t> &order) {
+void NeighborList::reorder(Particles &p, const BulkVector<uint32_t> &order, Particles::Forces forces) {
     const size_t n = p.size();
     // Without history in the list (none kept, or set aside by ids since the last build),
     // or with rows for fewer particles (its blocks, and so its pools, would change), the
     // history goes by ids.
     if (slot_.empty() || rows() != n || !carried_.empty()) {
         release(p);
-        p.permute(order);
+        p.permute(order, forces);
         return;
     }
     // The list of touching pairs is written into the spare arrays, and the old arrays
@@ -454,7 +454,7 @@ void NeighborList::reorder(Particles &p, const BulkVector<uint32_t> &order) {
     start[0] = 0;
     for (size_t i = 0; i < n; ++i) // as a build leaves rows
         sort_by_partner<true>(entry.data() + start[i], slot.data() + start[i], start[i + 1] - start[i]);
-    p.permute(order, scratch);
+    p.permute(order, scratch, forces);
     swap_spares();
     xhold_.clear(); // to be rebuilt (its storage is kept)
 }
@@ -495,6 +495,27 @@ void NeighborList::condense(size_t threads) {
     if (miscounted) fail(GRAN_ERR_INTERNAL, "a history pool's slots in use do not match its list entries");
     start[n] = uint32_t(first.back());
     swap_spares();
+}
+
+void NeighborList::compact(size_t b, uint64_t *marks) {
+    HistoryPool &pool = pools_[b];
+    const RowBlocks blocks(rows());
+    const uint32_t first = row_start_[blocks.begin(b)], last = row_start_[blocks.end(b)];
+    const size_t used = pool.used_slots();
+    const auto marked = [&](size_t s) { return marks[s / 64] >> (s % 64) & 1; };
+    std::fill_n(marks, used / 64 + 1, 0);
+    for (uint32_t e = first; e < last; ++e)
+        if (slot_[e] < used) marks[slot_[e] / 64] |= uint64_t(1) << (slot_[e] % 64);
+    // each slot in use past the first used goes to the lowest free one below (there are as
+    // many of these as of those)
+    size_t hole = 0;
+    for (uint32_t e = first; e < last; ++e) {
+        if (slot_[e] == kNoHistory || slot_[e] < used) continue;
+        while (hole < used && marked(hole)) ++hole;
+        std::copy_n(pool.shear(slot_[e]), 3, pool.shear(uint32_t(hole)));
+        slot_[e] = uint32_t(hole++);
+    }
+    pool.drop_free();
 }
 
 void NeighborList::build(const Particles &p, const Box &box, double skin, bool keep_history,
@@ -663,6 +684,17 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
         }
     }
 
+    // A pool whose contacts have opened since its last build holds their slots free, and
+    // keeps them resident (in a stirred bed of a million, 13 bytes a particle): it is
+    // closed up, with a bit per slot to mark those in use.
+    std::vector<size_t> marks_at;
+    BulkVector<uint64_t> marks;
+    if (merge) {
+        marks_at.assign(blocks.count() + 1, 0);
+        for (size_t b = 0; b < blocks.count(); ++b) marks_at[b + 1] = marks_at[b] + pools_[b].slots() / 64 + 1;
+        marks.resize(marks_at.back());
+    }
+
     // nothing below can fail
     if (merge) {
         pools.swap(pools_);
@@ -671,6 +703,11 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     }
     swap_spares();
     pools_.swap(pools);
+    if (merge)
+        for_pieces(threads, blocks.count(), [&](size_t, size_t first_block, size_t last_block) {
+            for (size_t b = first_block; b < last_block; ++b)
+                if (pools_[b].sparse()) compact(b, marks.data() + marks_at[b]);
+        }, 1);
     malformed_history_ = false;
     for_pieces(threads, n, [&](size_t, size_t begin, size_t end) {
         std::copy(p.x.begin() + 3 * begin, p.x.begin() + 3 * end, xhold_.begin() + 3 * begin);
@@ -678,9 +715,13 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     held.written = true;
     // spares too small for the next list (after a reordering or condense(), the list of
     // the touching pairs alone), or for arrays not kept (slots without history), would only
-    // hold memory
-    for (auto [spare, used] : {std::pair{&spare_entry_, &entry_}, {&spare_slot_, &slot_}, {&spare_start_, &row_start_}})
+    // hold memory, and so would the row starts of that list, and the pages of the parts'
+    // margins past the list's end
+    for (auto [spare, used] : {std::pair{&spare_entry_, &entry_}, {&spare_slot_, &slot_}}) {
         if (spare->capacity() < used->size() / 2 || used->empty()) BulkVector<uint32_t>().swap(*spare);
+        release_tail(*used);
+    }
+    BulkVector<uint32_t>().swap(spare_start_);
     BulkVector<CarriedHistory>().swap(carried_);
 }
 

@@ -64,7 +64,18 @@ public:
     const double *shear(uint32_t s) const { return &shear_[3 * size_t(s)]; }
     size_t slots() const { return shear_.size() / 3; }
     size_t free_slots() const { return free_count_; }
+    size_t used_slots() const { return slots() - free_count_; }
     void reserve(size_t n) { shear_.reserve(3 * n); }
+    // Free slots are worth closing up (see NeighborList::compact()) once they are this many.
+    bool sparse() const { return free_count_ > slots() / 8; }
+    // Once the history of every slot in use has moved below used_slots(): the rest go, and
+    // their whole pages back to the kernel (the capacity stays, to grow into again).
+    void drop_free() noexcept {
+        shear_.resize(3 * used_slots());
+        free_ = kNone;
+        free_count_ = 0;
+        release_tail(shear_);
+    }
 
 private:
     static constexpr uint32_t kNone = UINT32_MAX;
@@ -99,7 +110,8 @@ public:
     // order and to be rebuilt, which the next build merges with what it finds. All or
     // nothing; with the order, it holds about 13 bytes per particle and 8 per contact
     // more meanwhile, where setting history aside by ids would hold 40 per contact.
-    void reorder(Particles &p, const BulkVector<uint32_t> &order);
+    // Forces and torques move with the rest, unless they are spent.
+    void reorder(Particles &p, const BulkVector<uint32_t> &order, Particles::Forces forces);
 
     // Rebuild from the current (already wrapped) positions, in a box that passed
     // check_box(). Frozen-frozen pairs are left out, as with LAMMPS's neigh_modify
@@ -115,6 +127,20 @@ public:
     // p's particles: a rebuild is due once any particle has moved skin/2 from them.
     const double *held_positions(const Particles &p) const {
         return xhold_.size() == p.x.size() && !xhold_.empty() ? xhold_.data() : nullptr;
+    }
+
+    // The storage of the held positions, which are p's current ones, for the caller to use
+    // meanwhile (empty if the list holds none); return_held() writes them again.
+    std::vector<double> lend_held(const Particles &p) {
+        std::vector<double> storage;
+        if (held_positions(p) && std::equal(xhold_.begin(), xhold_.end(), p.x.begin())) storage.swap(xhold_);
+        return storage;
+    }
+    // Never allocates: the storage has room for them.
+    void return_held(const Particles &p, std::vector<double> &storage) noexcept {
+        if (storage.capacity() < p.x.size()) return; // none was lent
+        storage.assign(p.x.begin(), p.x.end());
+        xhold_.swap(storage);
     }
 
     // Throws GRAN_ERR_STATE when a periodic axis is shorter than three cells.
@@ -210,6 +236,9 @@ private:
     bool carries_history(size_t i, size_t e) const; // entry e of row i has nonzero history
     // Keep only the entries with history, for a build to merge with (see build()).
     void condense(size_t threads);
+    // Move the history of block b's entries into its pool's lowest slots, so that the pool
+    // holds no free ones; marks has a bit for each of its slots. Never allocates.
+    void compact(size_t b, uint64_t *marks);
     // The spare arrays become the list's, and the list's the spares.
     void swap_spares() {
         row_start_.swap(spare_start_);

@@ -112,16 +112,21 @@ struct Particles {
     PermuteScratch permute_scratch() const {
         return {BulkVector<unsigned char>(size()), std::vector<double>(std::max<size_t>(6, 3 * walls))};
     }
+    // Whether a reordering moves forces and torques too, or leaves them where they are,
+    // as they hold nothing to keep (see System::spend_forces()).
+    enum class Forces { moved, spent };
     // Reorder storage: new index k holds what index order[k] held. Works in place
     // along the permutation's cycles: nothing can fail.
-    template <class Order> void permute(const Order &order, PermuteScratch &s) noexcept {
+    template <class Order> void permute(const Order &order, PermuteScratch &s, Forces forces) noexcept {
         BulkVector<unsigned char> &done = s.done;
         double *scratch = s.start.data();
         permute_field(x, 3, order, done, scratch);
         permute_field(v, 3, order, done, scratch);
         permute_field(omega, 3, order, done, scratch);
-        permute_field(force, 3, order, done, scratch);
-        permute_field(torque, 3, order, done, scratch);
+        if (forces == Forces::moved) {
+            permute_field(force, 3, order, done, scratch);
+            permute_field(torque, 3, order, done, scratch);
+        }
         permute_field(radius, 1, order, done, scratch);
         permute_field(mass, 1, order, done, scratch);
         int64_t id_scratch[1];
@@ -136,9 +141,9 @@ struct Particles {
         if (walls) permute_field(wall_shear, 3 * walls, order, done, scratch);
         for (size_t k = 0; k < order.size(); ++k) slot[static_cast<size_t>(id[k])] = static_cast<uint32_t>(k);
     }
-    template <class Order> void permute(const Order &order) {
+    template <class Order> void permute(const Order &order, Forces forces) {
         PermuteScratch s = permute_scratch();
-        permute(order, s);
+        permute(order, s, forces);
     }
 
 private:

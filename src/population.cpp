@@ -199,7 +199,7 @@ void System::remove(const std::vector<size_t> &indices) {
     // history set aside by id, so the survivors keep theirs whatever their new places;
     // the removed ones' goes when the list is built again
     neighbors_.release(p_);
-    p_.permute(order);
+    p_.permute(order, Particles::Forces::moved);
     p_.resize(kept);
     for (int64_t id : removed_ids) p_.slot[static_cast<size_t>(id)] = Particles::kNoSlot;
     pending_history_.erase(std::remove_if(pending_history_.begin(), pending_history_.end(),

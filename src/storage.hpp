@@ -15,6 +15,8 @@
 
 #include <cstddef>
 #include <new>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 namespace gran {
@@ -25,6 +27,17 @@ namespace gran {
 // them resident.
 constexpr size_t kReleasedAtLeast = size_t(1) << 20;
 void release_pages(void *data, size_t bytes) noexcept;
+// Hand back the whole pages of a large vector's storage past its size, once it has
+// shrunk and may grow into them again (they fault in afresh, as zeros).
+void release_range(void *from, size_t bytes) noexcept;
+// Set a large vector to zeros by handing its whole pages back to the kernel (they read as
+// zeros) and writing the rest.
+void clear_pages(void *data, size_t bytes) noexcept;
+template <class V> void clear_pages(V &v) noexcept { clear_pages(v.data(), v.size() * sizeof(*v.data())); }
+template <class V> void release_tail(V &v) noexcept {
+    if (v.capacity() * sizeof(*v.data()) >= kReleasedAtLeast)
+        release_range(v.data() + v.size(), (v.capacity() - v.size()) * sizeof(*v.data()));
+}
 
 template <class T> struct ReleasingAllocator {
     static_assert(alignof(T) <= __STDCPP_DEFAULT_NEW_ALIGNMENT__, "operator new(size) ignores over-alignment");
@@ -32,6 +45,15 @@ template <class T> struct ReleasingAllocator {
     ReleasingAllocator() = default;
     template <class U> ReleasingAllocator(const ReleasingAllocator<U> &) noexcept {}
     T *allocate(size_t n) { return static_cast<T *>(::operator new(n * sizeof(T))); }
+    // Elements made without a value are default-initialized (left as they are, for the
+    // numbers these vectors hold): resize() does not write, and so fault in, pages that
+    // are written later anyway, such as the margins of a build's parts. Fill before reading.
+    template <class U> void construct(U *at) noexcept(std::is_nothrow_default_constructible_v<U>) {
+        ::new (static_cast<void *>(at)) U;
+    }
+    template <class U, class... Args> void construct(U *at, Args &&...args) {
+        ::new (static_cast<void *>(at)) U(std::forward<Args>(args)...);
+    }
     void deallocate(T *data, size_t n) noexcept {
         release_pages(data, n * sizeof(T));
 #if defined(__cpp_sized_deallocation) // (clang before 19 leaves it off by default)

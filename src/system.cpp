@@ -240,7 +240,15 @@ void System::require_ready() const {
         fail(GRAN_ERR_STATE, "cannot step before the system is configured; call" + missing);
 }
 
-void System::rebuild_neighbors(bool reorder) {
+Particles::Forces System::spend_forces() {
+    // (a small system's arrays are left, as its allocations are to the allocator)
+    if (p_.force.size() * sizeof(double) < kReleasedAtLeast) return Particles::Forces::moved;
+    clear_pages(p_.force);
+    clear_pages(p_.torque);
+    return Particles::Forces::spent;
+}
+
+void System::rebuild_neighbors(bool reorder, Particles::Forces forces) {
     const double started = seconds_now();
     struct Booked { // however it ends
         gran_profile &profile;
@@ -264,7 +272,7 @@ void System::rebuild_neighbors(bool reorder) {
         largest[t] = std::max(largest[t], piece);
     });
     if (reorder) // particles in cell order, for locality in the search and the force loop
-        neighbors_.reorder(p_, NeighborList::cell_order(p_, box_));
+        neighbors_.reorder(p_, NeighborList::cell_order(p_, box_), forces);
     neighbors_.build(p_, box_, skin_, law_.has_history(), threads_);
     drift_bound_ = 0.0;
     moved_bound_ = Displacements::none();
@@ -391,14 +399,14 @@ VelocityVerlet::Next System::setup(bool rebuild) {
     // If the first step is then refused, forces, history and records are put back,
     // so that the failed call leaves the particles and their contacts as they were.
     verlet_.prepare(dt_);
-    if (rebuild) rebuild_neighbors(true);
+    if (rebuild) rebuild_neighbors(true, Particles::Forces::moved);
     // (all +0.0, as before a system's first step, need no copy)
-    const auto copy_unless_zero = [](const std::vector<double> &v, BulkVector<double> &copy) {
+    const auto copy_unless_zero = [](const std::vector<double> &v, auto &copy) {
         const bool zero = std::all_of(v.begin(), v.end(), [](double x) { return x == 0.0 && !std::signbit(x); });
         if (zero) copy.clear();
         else copy.assign(v.begin(), v.end());
     };
-    const auto put_back = [](std::vector<double> &v, const BulkVector<double> &copy) {
+    const auto put_back = [](std::vector<double> &v, const auto &copy) {
         if (copy.empty()) std::fill(v.begin(), v.end(), 0.0);
         else std::copy(copy.begin(), copy.end(), v.begin());
     };
@@ -412,9 +420,20 @@ VelocityVerlet::Next System::setup(bool rebuild) {
             if (s.p_.external.empty()) s.setup_copies_ = SetupCopies();
         }
     } freed_unless_held{*this};
+    // After a rebuild the held positions are the current ones, which setup does not move:
+    // their storage holds the copy of the forces meanwhile (24 bytes a particle less at
+    // this step's peak), and they are written again however the setup ends.
+    struct HeldLent {
+        NeighborList &list;
+        const Particles &p;
+        std::vector<double> storage;
+        ~HeldLent() { list.return_held(p, storage); }
+    } held{neighbors_, p_, rebuild ? neighbors_.lend_held(p_) : std::vector<double>()};
+    const bool force_in_held = !held.storage.empty();
     BulkVector<double> &force = setup_copies_.force, &torque = setup_copies_.torque,
                        &wall_shear = setup_copies_.wall_shear;
-    copy_unless_zero(p_.force, force);
+    if (force_in_held) copy_unless_zero(p_.force, held.storage);
+    else copy_unless_zero(p_.force, force);
     copy_unless_zero(p_.torque, torque);
     copy_unless_zero(p_.wall_shear, wall_shear);
     std::vector<Wall> walls(walls_);
@@ -431,7 +450,8 @@ VelocityVerlet::Next System::setup(bool rebuild) {
                                         " in the setup evaluation; no step was taken");
         next = check_stable();
     } catch (...) {
-        put_back(p_.force, force);
+        if (force_in_held) put_back(p_.force, held.storage);
+        else put_back(p_.force, force);
         put_back(p_.torque, torque);
         put_back(p_.wall_shear, wall_shear);
         walls_.swap(walls);
@@ -502,7 +522,7 @@ void System::step(int64_t nsteps) {
         const bool deferred = fields_in_kick();
         int verdict = 0;
         try {
-            if (reorder || moved_far) rebuild_neighbors(reorder);
+            if (reorder || moved_far) rebuild_neighbors(reorder, spend_forces());
             verdict = compute_forces(true, nullptr, time_ + dt_, deferred);
         } catch (const std::bad_alloc &) {
             interrupted();

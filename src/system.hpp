@@ -128,8 +128,13 @@ private:
     // Wrap periodic coordinates of xs (3n values) into the box, setting images.
     void wrap_input(double *xs, int32_t *images, size_t n) const;
     // Wrap, rebuild the list; with reorder, first put storage in cell order (the
-    // setup evaluation always does, which also prepares the integrator).
-    void rebuild_neighbors(bool reorder);
+    // setup evaluation always does, which also prepares the integrator), forces and
+    // torques too unless they are spent.
+    void rebuild_neighbors(bool reorder, Particles::Forces forces);
+    // In a step, once the first kick has used the last evaluation's forces and torques:
+    // where they are large, their pages go back to the kernel (they read as zeros), so
+    // that a rebuild's temporaries take their place. The evaluation sums them anew.
+    Particles::Forces spend_forces();
     // Whether the coming step's drift (its check foresaw next) must be compared with the
     // held positions, to tell whether the list may miss a contact; widens the bounds on
     // how far particles have moved since the last build by that drift.

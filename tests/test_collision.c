@@ -415,6 +415,128 @@ static void test_many_contacts_on_one_sphere(void **state) {
         }
 }
 
+/* ---- many collisions in one large system -------------------------------------------- */
+
+static void cross3(const double *a, const double *b, double *out) {
+    out[0] = a[1] * b[2] - a[2] * b[1];
+    out[1] = a[2] * b[0] - a[0] * b[2];
+    out[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+/* Pairs far apart on a lattice, each a collision of its own along a random line, in a
+ * system large enough (forces and torques of over 1 MiB each) that each rebuild in a step
+ * hands back the pages of the spent forces and torques, with collisions under way at step
+ * 1000, where storage is reordered without them. In half the pairs the spheres meet
+ * head-on without spin: each pair comes out with the analytic restitution and no
+ * sideways motion. In the other half the larger sphere also spins about an axis across
+ * the line of centers, so that friction acts: each pair keeps its momentum, and each
+ * sphere's spin changes by the torque of the impulse its translation took, at its radius
+ * along the line of centers (the line turns by under 1e-3 rad in contact). */
+static void test_collisions_in_a_large_system(void **state) {
+    (void)state;
+    const int side = test_quick() ? 10 : 30; /* pairs along each edge of the lattice */
+    const size_t pairs = (size_t)side * side * side, n = 2 * pairs;
+    const double spacing = 2.5, spin = 20.0;
+    collision c = base_collision(GRAN_HOOKE_HISTORY, 50.0, 0.3);
+    const double meff = collision_meff(&c), tc = hooke_contact_time(c.kn, c.gamma_n, meff);
+    const double e = hooke_restitution(c.kn, c.gamma_n, meff), d = c.radius[0] + c.radius[1];
+    c.dt = tc / 50.0;
+    const int approach = 990; /* steps to contact */
+    const double gap = approach * c.vn * c.dt;
+    double *x = malloc(3 * n * sizeof *x), *v = calloc(3 * n, sizeof *v), *w = calloc(3 * n, sizeof *w);
+    double *radius = malloc(n * sizeof *radius), *density = malloc(n * sizeof *density);
+    double *normal = malloc(3 * pairs * sizeof *normal); /* from sphere 0 to sphere 1 */
+    assert_true(x && v && w && radius && density && normal);
+    uint64_t seed = 7;
+    for (size_t q = 0; q < pairs; ++q) {
+        const double centre[3] = {spacing * (q % side + 0.5), spacing * (q / side % side + 0.5),
+                                  spacing * (q / side / side + 0.5)};
+        const double z = 2.0 * splitmix_uniform(&seed) - 1.0, phi = 2.0 * M_PI * splitmix_uniform(&seed);
+        double *u = &normal[3 * q];
+        u[0] = sqrt(1.0 - z * z) * cos(phi);
+        u[1] = sqrt(1.0 - z * z) * sin(phi);
+        u[2] = z;
+        for (int s = 0; s < 2; ++s) {
+            const size_t i = 2 * q + s;
+            for (int k = 0; k < 3; ++k) x[3 * i + k] = centre[k] + (s ? 0.5 : -0.5) * (d + gap) * u[k];
+            radius[i] = c.radius[s];
+            density[i] = c.density[s];
+        }
+        for (int k = 0; k < 3; ++k) v[6 * q + k] = c.vn * u[k];
+        if (q % 2) { /* about u x (an axis u is not near) */
+            const double axis[3] = {fabs(u[0]) < 0.6 ? 1.0 : 0.0, fabs(u[0]) < 0.6 ? 0.0 : 1.0, 0.0};
+            double across[3];
+            cross3(u, axis, across);
+            const double len = norm3(across);
+            for (int k = 0; k < 3; ++k) w[6 * q + k] = spin * across[k] / len;
+        }
+    }
+    static const int open_axes[3] = {0, 0, 0};
+    const double lo[3] = {0, 0, 0}, hi[3] = {spacing * side, spacing * side, spacing * side};
+    gran_system *sys = make_system(lo, hi, open_axes, c.dt, c.model, c.kn, c.gamma_n, c.xmu, 1);
+    assert_ok(gran_set_skin(sys, 0.01), sys); /* a rebuild every 80 steps or so */
+    assert_ok(gran_add_particles(sys, n, x, v, w, radius, density, NULL), sys);
+    double *mass = malloc(n * sizeof *mass);
+    assert_true(mass != NULL);
+    assert_ok(gran_get_masses(sys, mass, n), sys);
+    assert_ok(gran_step(sys, approach + 20), sys);
+    assert_int_equal(gran_contact_count(sys), pairs); /* all in contact, past step 1000 */
+    assert_ok(gran_step(sys, 100), sys);
+    assert_int_equal(gran_contact_count(sys), 0);
+    gran_profile profile;
+    assert_ok(gran_get_profile(sys, &profile), sys);
+    assert_true(profile.neighbor_builds >= 10);
+    double *vout = malloc(3 * n * sizeof *vout), *wout = malloc(3 * n * sizeof *wout);
+    assert_true(vout && wout);
+    assert_ok(gran_get_velocities(sys, vout, n), sys);
+    assert_ok(gran_get_omegas(sys, wout, n), sys);
+    double worst_e = 0.0, worst_side = 0.0, worst_momentum = 0.0, worst_spin = 0.0, least_spin = INFINITY;
+    for (size_t q = 0; q < pairs; ++q) {
+        const double *u = &normal[3 * q];
+        const size_t a = 2 * q, b = a + 1;
+        if (q % 2 == 0) {
+            double rel[3], sideways[3];
+            for (int k = 0; k < 3; ++k) rel[k] = vout[3 * a + k] - vout[3 * b + k];
+            const double along = dot3(rel, u);
+            for (int k = 0; k < 3; ++k) sideways[k] = rel[k] - along * u[k];
+            worst_e = fmax(worst_e, fabs(-along / c.vn - e) / e);
+            worst_side = fmax(worst_side, norm3(sideways) / c.vn);
+            continue;
+        }
+        double momentum[3];
+        for (int k = 0; k < 3; ++k)
+            momentum[k] = mass[a] * (vout[3 * a + k] - v[3 * a + k]) + mass[b] * vout[3 * b + k];
+        worst_momentum = fmax(worst_momentum, norm3(momentum) / (mass[a] * c.vn));
+        for (int s = 0; s < 2; ++s) {
+            const size_t i = s ? b : a;
+            /* the contact point lies at -R n from sphere i's centre, n pointing to it from
+             * the other sphere */
+            double impulse[3], arm[3], torque[3], gained[3];
+            for (int k = 0; k < 3; ++k) {
+                impulse[k] = mass[i] * (vout[3 * i + k] - v[3 * i + k]);
+                arm[k] = (s ? -1.0 : 1.0) * radius[i] * u[k];
+            }
+            cross3(arm, impulse, torque);
+            const double inertia = 0.4 * mass[i] * radius[i] * radius[i];
+            for (int k = 0; k < 3; ++k) gained[k] = inertia * (wout[3 * i + k] - w[3 * i + k]) - torque[k];
+            worst_spin = fmax(worst_spin, norm3(gained) / norm3(torque));
+            least_spin = fmin(least_spin, norm3(torque) / (radius[i] * c.xmu * mass[a] * c.vn));
+        }
+    }
+    print_message("%zu pairs, %lld builds: restitution off by %.2e of %.6f, sideways %.1e vn; "
+                  "spinning pairs: momentum off by %.1e, spin gained off by %.1e of the "
+                  "impulse's torque (at least %.2f R xmu m vn)\n",
+                  pairs, (long long)profile.neighbor_builds, worst_e, e, worst_side, worst_momentum,
+                  worst_spin, least_spin);
+    assert_true(worst_e < 0.005);
+    assert_true(worst_side < 1e-9);
+    assert_true(worst_momentum < 1e-12);
+    assert_true(worst_spin < 0.01);
+    assert_true(least_spin > 0.1); /* friction did act */
+    gran_destroy(sys);
+    free(x), free(v), free(w), free(radius), free(density), free(normal), free(mass), free(vout), free(wout);
+}
+
 int main(void) {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_hooke_restitution_and_contact_time),
@@ -422,6 +544,7 @@ int main(void) {
         cmocka_unit_test(test_oblique_coulomb_and_spin),
         cmocka_unit_test(test_hertz_contact_time_scaling),
         cmocka_unit_test(test_many_contacts_on_one_sphere),
+        cmocka_unit_test(test_collisions_in_a_large_system),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
