@@ -27,17 +27,19 @@ namespace gran {
 // them resident.
 constexpr size_t kReleasedAtLeast = size_t(1) << 20;
 void release_pages(void *data, size_t bytes) noexcept;
-// Hand back the whole pages of a large vector's storage past its size, once it has
-// shrunk and may grow into them again (they fault in afresh, as zeros).
+// Hand back the whole pages in [from, from + bytes), which stay the caller's (they fault
+// in afresh, as zeros).
 void release_range(void *from, size_t bytes) noexcept;
+// The same for a vector's storage past its size, once it has shrunk and may grow into it
+// again, where that is more than a few pages.
+template <class V> void release_tail(V &v) noexcept {
+    const size_t bytes = (v.capacity() - v.size()) * sizeof(*v.data());
+    if (bytes >= kReleasedAtLeast / 8) release_range(v.data() + v.size(), bytes);
+}
 // Set a large vector to zeros by handing its whole pages back to the kernel (they read as
 // zeros) and writing the rest.
 void clear_pages(void *data, size_t bytes) noexcept;
 template <class V> void clear_pages(V &v) noexcept { clear_pages(v.data(), v.size() * sizeof(*v.data())); }
-template <class V> void release_tail(V &v) noexcept {
-    if (v.capacity() * sizeof(*v.data()) >= kReleasedAtLeast)
-        release_range(v.data() + v.size(), (v.capacity() - v.size()) * sizeof(*v.data()));
-}
 
 template <class T> struct ReleasingAllocator {
     static_assert(alignof(T) <= __STDCPP_DEFAULT_NEW_ALIGNMENT__, "operator new(size) ignores over-alignment");
