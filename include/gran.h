@@ -37,7 +37,7 @@
 /** @brief Minor version: new functionality, ABI compatible. */
 #define GRAN_VERSION_MINOR 3
 /** @brief Patch version: fixes only. */
-#define GRAN_VERSION_PATCH 10
+#define GRAN_VERSION_PATCH 11
 /** @brief The version as one number, MAJOR*10000 + MINOR*100 + PATCH. */
 #define GRAN_VERSION_NUMBER \
     (GRAN_VERSION_MAJOR * 10000 + GRAN_VERSION_MINOR * 100 + GRAN_VERSION_PATCH)
@@ -402,7 +402,9 @@ GRAN_API gran_status gran_set_omegas(gran_system *sys, const double *omega, size
  * by the last half kick of the call is reported after that step, which is then kept.
  * If memory runs out in the middle of a step (while the neighbor list is rebuilt or
  * forces are evaluated), the call fails with ::GRAN_ERR_NOMEM after that step's drift and
- * the next call restarts from a setup evaluation. Contacts that the failed evaluation
+ * the next call restarts from a setup evaluation. Until then gran_get_forces() reports
+ * what the step had summed, or zeros (a rebuild in a step of a large system first hands
+ * the pages of the spent forces back, for its own use). Contacts that the failed evaluation
  * had reached keep that step's history update. With contact tracking, contacts, stress
  * and the energy budget are refused (::GRAN_ERR_STATE) until the next call has
  * evaluated forces; the budget books what the cut-short step left unbalanced as

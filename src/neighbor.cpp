@@ -467,7 +467,7 @@ void NeighborList::condense(size_t threads) {
     const size_t n = rows();
     const RowBlocks blocks(n);
     std::vector<size_t> first(blocks.count() + 1, 0);
-    for (size_t b = 0; b < blocks.count(); ++b) first[b + 1] = first[b] + pools_[b].slots() - pools_[b].free_slots();
+    for (size_t b = 0; b < blocks.count(); ++b) first[b + 1] = first[b] + pools_[b].used_slots();
     BulkVector<uint32_t> &start = spare_start_, &entry = spare_entry_, &slot = spare_slot_;
     fit(start, n + 1);
     fit(entry, first.back());
@@ -504,8 +504,17 @@ void NeighborList::compact(size_t b, uint64_t *marks) {
     const size_t used = pool.used_slots();
     const auto marked = [&](size_t s) { return marks[s / 64] >> (s % 64) & 1; };
     std::fill_n(marks, used / 64 + 1, 0);
-    for (uint32_t e = first; e < last; ++e)
-        if (slot_[e] < used) marks[slot_[e] / 64] |= uint64_t(1) << (slot_[e] % 64);
+    size_t below = 0, above = 0; // entries with history in slots below used, and past it
+    for (uint32_t e = first; e < last; ++e) {
+        if (slot_[e] < used) {
+            below += !marked(slot_[e]);
+            marks[slot_[e] / 64] |= uint64_t(1) << (slot_[e] % 64);
+        } else {
+            above += slot_[e] != kNoHistory;
+        }
+    }
+    // A miscount (which the next condense() reports) leaves the pool as it is.
+    if (below + above != used) return;
     // each slot in use past the first used goes to the lowest free one below (there are as
     // many of these as of those)
     size_t hole = 0;
@@ -685,13 +694,17 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     }
 
     // A pool whose contacts have opened since its last build holds their slots free, and
-    // keeps them resident (in a stirred bed of a million, 13 bytes a particle): it is
-    // closed up, with a bit per slot to mark those in use.
-    std::vector<size_t> marks_at;
+    // keeps their pages (in a stirred bed of a million, 22 bytes a particle): once the
+    // pairs no longer listed have given theirs back too, it is closed up, with a bit per
+    // slot to mark those in use.
+    std::vector<size_t> vanished(merge ? blocks.count() : 0), marks_at;
     BulkVector<uint64_t> marks;
     if (merge) {
+        for (const Part &part : parts)
+            for (const auto &pair : part.vanished) ++vanished[pair.first];
         marks_at.assign(blocks.count() + 1, 0);
-        for (size_t b = 0; b < blocks.count(); ++b) marks_at[b + 1] = marks_at[b] + pools_[b].slots() / 64 + 1;
+        for (size_t b = 0; b < blocks.count(); ++b)
+            marks_at[b + 1] = marks_at[b] + (pools_[b].sparse(vanished[b]) ? pools_[b].slots() / 64 + 1 : 0);
         marks.resize(marks_at.back());
     }
 
@@ -706,7 +719,7 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     if (merge)
         for_pieces(threads, blocks.count(), [&](size_t, size_t first_block, size_t last_block) {
             for (size_t b = first_block; b < last_block; ++b)
-                if (pools_[b].sparse()) compact(b, marks.data() + marks_at[b]);
+                if (marks_at[b + 1] > marks_at[b]) compact(b, marks.data() + marks_at[b]);
         }, 1);
     malformed_history_ = false;
     for_pieces(threads, n, [&](size_t, size_t begin, size_t end) {

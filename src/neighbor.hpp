@@ -66,8 +66,9 @@ public:
     size_t free_slots() const { return free_count_; }
     size_t used_slots() const { return slots() - free_count_; }
     void reserve(size_t n) { shear_.reserve(3 * n); }
-    // Free slots are worth closing up (see NeighborList::compact()) once they are this many.
-    bool sparse() const { return free_count_ > slots() / 8; }
+    // Whether free slots, with freed more, are many enough to be worth closing up (see
+    // NeighborList::compact()).
+    bool sparse(size_t freed) const { return free_count_ + freed > slots() / 8; }
     // Once the history of every slot in use has moved below used_slots(): the rest go, and
     // their whole pages back to the kernel (the capacity stays, to grow into again).
     void drop_free() noexcept {
@@ -136,9 +137,8 @@ public:
         if (held_positions(p) && std::equal(xhold_.begin(), xhold_.end(), p.x.begin())) storage.swap(xhold_);
         return storage;
     }
-    // Never allocates: the storage has room for them.
+    // Never allocates: the lent storage has room for them.
     void return_held(const Particles &p, std::vector<double> &storage) noexcept {
-        if (storage.capacity() < p.x.size()) return; // none was lent
         storage.assign(p.x.begin(), p.x.end());
         xhold_.swap(storage);
     }

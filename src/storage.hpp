@@ -13,6 +13,7 @@
 // serves malloc.
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <new>
 #include <type_traits>
@@ -27,17 +28,18 @@ namespace gran {
 // them resident.
 constexpr size_t kReleasedAtLeast = size_t(1) << 20;
 void release_pages(void *data, size_t bytes) noexcept;
-// Hand back the whole pages in [from, from + bytes), which stay the caller's (they fault
-// in afresh, as zeros).
+// Hand back the whole pages in [from, from + bytes) of a block still in use (they fault in
+// afresh, as zeros), where the platform allows it (not with arm64's memory tagging on).
 void release_range(void *from, size_t bytes) noexcept;
 // The same for a vector's storage past its size, once it has shrunk and may grow into it
-// again, where that is more than a few pages.
+// again, where that is more than a few pages; the page of its first byte is kept, as by
+// release_pages().
 template <class V> void release_tail(V &v) noexcept {
-    const size_t bytes = (v.capacity() - v.size()) * sizeof(*v.data());
-    if (bytes >= kReleasedAtLeast / 8) release_range(v.data() + v.size(), bytes);
+    const size_t kept = std::max<size_t>(v.size(), 1), bytes = (v.capacity() - std::min(kept, v.capacity())) * sizeof(*v.data());
+    if (bytes >= kReleasedAtLeast / 8) release_range(v.data() + kept, bytes);
 }
-// Set a large vector to zeros by handing its whole pages back to the kernel (they read as
-// zeros) and writing the rest.
+// Set memory to zeros, handing its whole pages back to the kernel where release_range()
+// may (they read as zeros) and writing the rest.
 void clear_pages(void *data, size_t bytes) noexcept;
 template <class V> void clear_pages(V &v) noexcept { clear_pages(v.data(), v.size() * sizeof(*v.data())); }
 

@@ -241,7 +241,7 @@ void System::require_ready() const {
 }
 
 Particles::Forces System::spend_forces() {
-    // (a small system's arrays are left, as its allocations are to the allocator)
+    // (arrays under a MiB are left as they are, as storage.hpp leaves small blocks)
     if (p_.force.size() * sizeof(double) < kReleasedAtLeast) return Particles::Forces::moved;
     clear_pages(p_.force);
     clear_pages(p_.torque);
@@ -427,13 +427,15 @@ VelocityVerlet::Next System::setup(bool rebuild) {
         NeighborList &list;
         const Particles &p;
         std::vector<double> storage;
-        ~HeldLent() { list.return_held(p, storage); }
+        const bool lent = !storage.empty();
+        ~HeldLent() {
+            if (lent) list.return_held(p, storage);
+        }
     } held{neighbors_, p_, rebuild ? neighbors_.lend_held(p_) : std::vector<double>()};
-    const bool force_in_held = !held.storage.empty();
     BulkVector<double> &force = setup_copies_.force, &torque = setup_copies_.torque,
                        &wall_shear = setup_copies_.wall_shear;
-    if (force_in_held) copy_unless_zero(p_.force, held.storage);
-    else copy_unless_zero(p_.force, force);
+    const auto with_force_copy = [&](auto &&use) { held.lent ? use(held.storage) : use(force); };
+    with_force_copy([&](auto &copy) { copy_unless_zero(p_.force, copy); });
     copy_unless_zero(p_.torque, torque);
     copy_unless_zero(p_.wall_shear, wall_shear);
     std::vector<Wall> walls(walls_);
@@ -450,8 +452,7 @@ VelocityVerlet::Next System::setup(bool rebuild) {
                                         " in the setup evaluation; no step was taken");
         next = check_stable();
     } catch (...) {
-        if (force_in_held) put_back(p_.force, held.storage);
-        else put_back(p_.force, force);
+        with_force_copy([&](const auto &copy) { put_back(p_.force, copy); });
         put_back(p_.torque, torque);
         put_back(p_.wall_shear, wall_shear);
         walls_.swap(walls);

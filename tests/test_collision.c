@@ -426,7 +426,8 @@ static void cross3(const double *a, const double *b, double *out) {
 /* Pairs far apart on a lattice, each a collision of its own along a random line, in a
  * system large enough (forces and torques of over 1 MiB each) that each rebuild in a step
  * hands back the pages of the spent forces and torques, with collisions under way at step
- * 1000, where storage is reordered without them. In half the pairs the spheres meet
+ * 1000, where storage is reordered without them (under `make memcheck`, 43,904 particles,
+ * just enough, and collisions from step 30). In half the pairs the spheres meet
  * head-on without spin: each pair comes out with the analytic restitution and no
  * sideways motion. In the other half the larger sphere also spins about an axis across
  * the line of centers, so that friction acts: each pair keeps its momentum, and each
@@ -434,14 +435,14 @@ static void cross3(const double *a, const double *b, double *out) {
  * along the line of centers (the line turns by under 1e-3 rad in contact). */
 static void test_collisions_in_a_large_system(void **state) {
     (void)state;
-    const int side = test_quick() ? 10 : 30; /* pairs along each edge of the lattice */
+    const int side = test_quick() ? 28 : 30; /* pairs along each edge of the lattice */
     const size_t pairs = (size_t)side * side * side, n = 2 * pairs;
     const double spacing = 2.5, spin = 20.0;
     collision c = base_collision(GRAN_HOOKE_HISTORY, 50.0, 0.3);
     const double meff = collision_meff(&c), tc = hooke_contact_time(c.kn, c.gamma_n, meff);
     const double e = hooke_restitution(c.kn, c.gamma_n, meff), d = c.radius[0] + c.radius[1];
     c.dt = tc / 50.0;
-    const int approach = 990; /* steps to contact */
+    const int approach = test_quick() ? 30 : 990; /* steps to contact */
     const double gap = approach * c.vn * c.dt;
     double *x = malloc(3 * n * sizeof *x), *v = calloc(3 * n, sizeof *v), *w = calloc(3 * n, sizeof *w);
     double *radius = malloc(n * sizeof *radius), *density = malloc(n * sizeof *density);
@@ -480,12 +481,12 @@ static void test_collisions_in_a_large_system(void **state) {
     assert_true(mass != NULL);
     assert_ok(gran_get_masses(sys, mass, n), sys);
     assert_ok(gran_step(sys, approach + 20), sys);
-    assert_int_equal(gran_contact_count(sys), pairs); /* all in contact, past step 1000 */
+    assert_int_equal(gran_contact_count(sys), pairs); /* all in contact (past step 1000) */
     assert_ok(gran_step(sys, 100), sys);
     assert_int_equal(gran_contact_count(sys), 0);
     gran_profile profile;
     assert_ok(gran_get_profile(sys, &profile), sys);
-    assert_true(profile.neighbor_builds >= 10);
+    assert_true(profile.neighbor_builds >= (test_quick() ? 2 : 10));
     double *vout = malloc(3 * n * sizeof *vout), *wout = malloc(3 * n * sizeof *wout);
     assert_true(vout && wout);
     assert_ok(gran_get_velocities(sys, vout, n), sys);
