@@ -500,7 +500,8 @@ GRAN_API gran_status gran_get_omegas(const gran_system *sys, double *omega, size
 /**
  * @brief Total forces of the last force evaluation: contacts (with particles and walls),
  *        gravity, external forces and those added by the callback; zero for frozen
- *        particles and before the first step.
+ *        particles and before the first step. After gran_step() ran out of memory in a
+ *        step, the step's partial sums or zeros, until the next call evaluates.
  * @param[in]  sys The system.
  * @param[out] f   Buffer of 3n values.
  * @param[in]  n   Capacity in particles.
@@ -511,7 +512,8 @@ GRAN_API gran_status gran_get_omegas(const gran_system *sys, double *omega, size
 GRAN_API gran_status gran_get_forces(const gran_system *sys, double *f, size_t n);
 
 /**
- * @brief Total torques of the last force evaluation; zero for frozen particles.
+ * @brief Total torques of the last force evaluation; zero for frozen particles (after
+ *        gran_step() ran out of memory in a step, as gran_get_forces()).
  * @param[in]  sys The system.
  * @param[out] t   Buffer of 3n values.
  * @param[in]  n   Capacity in particles.
