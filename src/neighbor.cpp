@@ -695,18 +695,12 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
 
     // A pool whose contacts have opened since its last build holds their slots free, and
     // keeps their pages (in a stirred bed of a million, 22 bytes a particle): once the
-    // pairs no longer listed have given theirs back too, it is closed up, with a bit per
-    // slot to mark those in use.
-    std::vector<size_t> vanished(merge ? blocks.count() : 0), marks_at;
-    BulkVector<uint64_t> marks;
-    if (merge) {
-        for (const Part &part : parts)
-            for (const auto &pair : part.vanished) ++vanished[pair.first];
-        marks_at.assign(blocks.count() + 1, 0);
-        for (size_t b = 0; b < blocks.count(); ++b)
-            marks_at[b + 1] = marks_at[b] + (pools_[b].sparse(vanished[b]) ? pools_[b].slots() / 64 + 1 : 0);
-        marks.resize(marks_at.back());
-    }
+    // pairs no longer listed have given theirs back too, it is closed up, each thread
+    // marking the slots in use with a bit per slot of the largest pool.
+    size_t words = 0;
+    if (merge)
+        for (const HistoryPool &pool : pools_) words = std::max(words, pool.slots() / 64 + 1);
+    BulkVector<uint64_t> marks(std::max<size_t>(threads, 1) * words);
 
     // nothing below can fail
     if (merge) {
@@ -717,9 +711,9 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     swap_spares();
     pools_.swap(pools);
     if (merge)
-        for_pieces(threads, blocks.count(), [&](size_t, size_t first_block, size_t last_block) {
+        for_pieces(threads, blocks.count(), [&](size_t t, size_t first_block, size_t last_block) {
             for (size_t b = first_block; b < last_block; ++b)
-                if (marks_at[b + 1] > marks_at[b]) compact(b, marks.data() + marks_at[b]);
+                if (pools_[b].sparse()) compact(b, marks.data() + t * words);
         }, 1);
     malformed_history_ = false;
     for_pieces(threads, n, [&](size_t, size_t begin, size_t end) {

@@ -66,9 +66,8 @@ public:
     size_t free_slots() const { return free_count_; }
     size_t used_slots() const { return slots() - free_count_; }
     void reserve(size_t n) { shear_.reserve(3 * n); }
-    // Whether free slots, with freed more, are many enough to be worth closing up (see
-    // NeighborList::compact()).
-    bool sparse(size_t freed) const { return free_count_ + freed > slots() / 8; }
+    // Whether free slots are many enough to be worth closing up (see NeighborList::compact()).
+    bool sparse() const { return free_count_ > slots() / 8; }
     // Once the history of every slot in use has moved below used_slots(): the rest go, and
     // their whole pages back to the kernel (the capacity stays, to grow into again).
     void drop_free() noexcept {
@@ -130,11 +129,12 @@ public:
         return xhold_.size() == p.x.size() && !xhold_.empty() ? xhold_.data() : nullptr;
     }
 
-    // The storage of the held positions, which are p's current ones, for the caller to use
-    // meanwhile (empty if the list holds none); return_held() writes them again.
+    // Right after a build, the held positions are p's current ones: their storage, for the
+    // caller to use meanwhile (empty if the list holds none); return_held() writes them
+    // again.
     std::vector<double> lend_held(const Particles &p) {
         std::vector<double> storage;
-        if (held_positions(p) && std::equal(xhold_.begin(), xhold_.end(), p.x.begin())) storage.swap(xhold_);
+        if (held_positions(p)) storage.swap(xhold_);
         return storage;
     }
     // Never allocates: the lent storage has room for them.

@@ -35,8 +35,9 @@ void release_range(void *from, size_t bytes) noexcept;
 // again, where that is more than a few pages; the page of its first byte is kept, as by
 // release_pages().
 template <class V> void release_tail(V &v) noexcept {
-    const size_t kept = std::max<size_t>(v.size(), 1), bytes = (v.capacity() - std::min(kept, v.capacity())) * sizeof(*v.data());
-    if (bytes >= kReleasedAtLeast / 8) release_range(v.data() + kept, bytes);
+    const size_t kept = std::max<size_t>(v.size(), 1);
+    if (v.capacity() > kept && (v.capacity() - kept) * sizeof(*v.data()) >= kReleasedAtLeast / 8)
+        release_range(v.data() + kept, (v.capacity() - kept) * sizeof(*v.data()));
 }
 // Set memory to zeros, handing its whole pages back to the kernel where release_range()
 // may (they read as zeros) and writing the rest.

@@ -420,7 +420,7 @@ VelocityVerlet::Next System::setup(bool rebuild) {
             if (s.p_.external.empty()) s.setup_copies_ = SetupCopies();
         }
     } freed_unless_held{*this};
-    // After a rebuild the held positions are the current ones, which setup does not move:
+    // Right after a rebuild the held positions are the current ones, which setup does not move:
     // their storage holds the copy of the forces meanwhile (24 bytes a particle less at
     // this step's peak), and they are written again however the setup ends.
     struct HeldLent {
