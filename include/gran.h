@@ -37,7 +37,7 @@
 /** @brief Minor version: new functionality, ABI compatible. */
 #define GRAN_VERSION_MINOR 3
 /** @brief Patch version: fixes only. */
-#define GRAN_VERSION_PATCH 11
+#define GRAN_VERSION_PATCH 12
 /** @brief The version as one number, MAJOR*10000 + MINOR*100 + PATCH. */
 #define GRAN_VERSION_NUMBER \
     (GRAN_VERSION_MAJOR * 10000 + GRAN_VERSION_MINOR * 100 + GRAN_VERSION_PATCH)
@@ -269,8 +269,9 @@ GRAN_API const char *gran_model_name(gran_model model);
  * host, a hybrid CPU's small cores) finish together; which thread does what then varies,
  * the results do not. The count is not part of a checkpoint: a loaded system starts
  * with 1. A build without OpenMP accepts only 1.
- * Contact tracking (gran_track_contacts()) and the setup evaluation of a gran_step() call
- * run their pair loop on one thread, in the same order.
+ * Contact tracking (gran_track_contacts()) runs the pair loop on one thread, in the same
+ * order; the setup evaluation that begins a gran_step() call after a change of state
+ * runs on all of them (since 0.3.12).
  * @param[in,out] sys      The system.
  * @param[in]      nthreads Number of threads, 1 to 256.
  * @return ::GRAN_OK on success.

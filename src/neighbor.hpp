@@ -86,13 +86,30 @@ private:
 
 // The history of one listed pair as it was before an evaluation changed it (only the
 // setup's evaluation saves, and one that does not advance history takes no slots, so
-// there was always one). Rows are below 2^27 (kMaxParticles) and entries below 2^32
-// (a build refuses more).
+// there was always one). Entries are below 2^32 (a build refuses more).
 struct SavedHistory {
-    uint32_t row, entry;
+    uint32_t entry;
     double shear[3];
 };
-using SavedHistories = BulkVector<SavedHistory>;
+
+// What an evaluation saved, in one list per row block: a block's pairs are saved by the
+// thread that evaluates it, and their history lies in its own pool, so that blocks can
+// be evaluated on any threads and put back in any order. The lists' storage is kept.
+class SavedHistories {
+public:
+    void clear() noexcept {
+        for (BulkVector<SavedHistory> &block : blocks_) block.clear();
+    }
+    // Room for the lists of count blocks; may throw std::bad_alloc.
+    void cover(size_t count) {
+        if (blocks_.size() < count) blocks_.resize(count);
+    }
+    BulkVector<SavedHistory> &of(size_t block) { return blocks_[block]; }
+    const std::vector<BulkVector<SavedHistory>> &blocks() const { return blocks_; }
+
+private:
+    std::vector<BulkVector<SavedHistory>> blocks_;
+};
 
 class NeighborList {
 public:
@@ -173,11 +190,13 @@ public:
     // Put back history saved while an evaluation changed it (see pair_forces). Slots
     // freed on the way are taken again, so this does not allocate.
     void restore(const SavedHistories &saved) {
-        for (auto it = saved.rbegin(); it != saved.rend(); ++it) {
-            HistoryPool &pool = pools_[blocks().of(it->row)];
-            uint32_t &slot = slot_[it->entry];
-            if (slot == kNoHistory) slot = pool.take();
-            std::copy(it->shear, it->shear + 3, pool.shear(slot));
+        for (size_t b = 0; b < saved.blocks().size(); ++b) {
+            const BulkVector<SavedHistory> &block = saved.blocks()[b];
+            for (auto it = block.rbegin(); it != block.rend(); ++it) {
+                uint32_t &slot = slot_[it->entry];
+                if (slot == kNoHistory) slot = pools_[b].take();
+                std::copy(it->shear, it->shear + 3, pools_[b].shear(slot));
+            }
         }
     }
     // The history of every entry (3 values each) and whether it is set (the form of a
@@ -265,6 +284,5 @@ private:
     BulkVector<uint32_t> spare_start_, spare_entry_, spare_slot_;
     double shift_[27][3] = {};
 };
-static_assert(NeighborList::kMaxParticles <= (uint64_t(1) << 32), "rows must fit SavedHistory::row");
 
 } // namespace gran

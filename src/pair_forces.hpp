@@ -57,7 +57,7 @@ struct BlockOutput {
     size_t direct_end;          // partners below it are written directly, others spilled
     HistoryPool *pool;          // the block's history, for models that keep it
     std::vector<Spill> *spill;
-    SavedHistories *saved;
+    BulkVector<SavedHistory> *saved; // the block's list (see SavedHistories), or null
     Tracker *tracker;
     const LawConstants *constants;
 };
@@ -91,11 +91,11 @@ inline uint32_t history_slot(const PairArrays &a, const KernelParams &kp, const 
     return slot;
 }
 
-// With out.saved, records the history of entry e (row i) as it was, when the
-// evaluation has changed it, so that the change can be undone.
-inline void save_if_changed(const BlockOutput &out, size_t i, size_t e, const double was[3], const double now[3]) {
+// With out.saved, records the history of entry e as it was, when the evaluation has
+// changed it, so that the change can be undone.
+inline void save_if_changed(const BlockOutput &out, size_t e, const double was[3], const double now[3]) {
     if (out.saved && !std::equal(was, was + 3, now))
-        out.saved->push_back({uint32_t(i), uint32_t(e), {was[0], was[1], was[2]}});
+        out.saved->push_back({uint32_t(e), {was[0], was[1], was[2]}});
 }
 
 // A touching pair (i, j) of list entry e, evaluated alone and recorded in the tracker
@@ -104,20 +104,29 @@ template <gran_model M>
 [[gnu::noinline]] void tracked_pair(const PairArrays &a, const KernelParams &kp, const BlockOutput &out,
                                     size_t i, uint32_t j, size_t e, const double del[3], double rsq) {
     const double radi = a.radius[i], radj = a.radius[j];
-    double *shear = nullptr, fresh[3] = {0.0, 0.0, 0.0}, was[3] = {0.0, 0.0, 0.0};
+    // The history is updated in a copy, and saved and written back before the tracker
+    // records the pair (which may throw std::bad_alloc): a failure leaves no change
+    // unsaved. A pair without a slot keeps zero history (see history_slot()).
+    double *held = nullptr, updated[3] = {0.0, 0.0, 0.0};
     if constexpr (M != GRAN_HOOKE) {
         const uint32_t slot = history_slot(a, kp, out, e);
-        shear = slot == NeighborList::kNoHistory ? fresh : out.pool->shear(slot);
-        std::copy(shear, shear + 3, was);
+        if (slot != NeighborList::kNoHistory) {
+            held = out.pool->shear(slot);
+            std::copy(held, held + 3, updated);
+        }
     }
+    double *const shear = M != GRAN_HOOKE ? updated : nullptr;
     const double meff = effective_mass(a.mass[i], a.mass[j], a.frozen[i], a.frozen[j]);
 
     double fij[3], tor[3];
     ContactParts parts;
     contact_force<M, Body::particle, true>(kp, del, rsq, radi, radj, &a.v[3 * i], &a.v[3 * j], &a.w[3 * i],
                                            &a.w[3 * j], meff, shear, fij, tor, &parts);
+    if (held) {
+        save_if_changed(out, e, held, updated);
+        std::copy(updated, updated + 3, held);
+    }
     out.tracker->add_pair(*a.particles, i, j, del, std::sqrt(rsq), fij, tor, shear, parts, *out.constants);
-    if constexpr (M != GRAN_HOOKE) save_if_changed(out, i, e, was, shear);
     const double ti[3] = {radi * tor[0], radi * tor[1], radi * tor[2]};
     const double tj[3] = {radj * tor[0], radj * tor[1], radj * tor[2]};
     add_contact(a, out, i, j, fij, ti, tj);
@@ -126,10 +135,10 @@ template <gran_model M>
 // A listed pair that does not touch but still has history: its contact has opened,
 // and the history is erased.
 template <bool Track>
-[[gnu::noinline]] void opened_pair(const PairArrays &a, const BlockOutput &out, size_t i, size_t e) {
+[[gnu::noinline]] void opened_pair(const PairArrays &a, const BlockOutput &out, size_t e) {
     uint32_t &slot = a.slots[e];
     const double *shear = out.pool->shear(slot);
-    if (out.saved) out.saved->push_back({uint32_t(i), uint32_t(e), {shear[0], shear[1], shear[2]}});
+    if (out.saved) out.saved->push_back({uint32_t(e), {shear[0], shear[1], shear[2]}});
     if constexpr (Track) out.tracker->opened(shear, *out.constants);
     out.pool->give(slot);
     slot = NeighborList::kNoHistory;
@@ -219,7 +228,7 @@ private:
         if (slot_[l] == NeighborList::kNoHistory) return; // stays zero (see history_slot)
         double *shear = out_.pool->shear(slot_[l]);
         const double updated[3] = {lanes_.shear[0][l], lanes_.shear[1][l], lanes_.shear[2][l]};
-        save_if_changed(out_, row_[l], entry_[l], shear, updated);
+        save_if_changed(out_, entry_[l], shear, updated);
         std::copy(updated, updated + 3, shear);
     }
 
@@ -302,7 +311,7 @@ inline size_t block_pairs(const PairArrays &a, const KernelParams kp, size_t beg
                     batch.add(row, j, e, del, rsq);
                 }
             } else if (M != GRAN_HOOKE) { // not touching, with history: it has opened
-                opened_pair<Track>(a, out, row, e);
+                opened_pair<Track>(a, out, e);
             }
         }
     }
@@ -330,8 +339,9 @@ inline void wait_done(const unsigned char &flag) {
 }
 
 // Forces and torques of all particles from zero: all rows, in the blocks' fixed order
-// (see the top of this file), on up to threads threads; returns the number of contacts. Saving history or tracking contacts runs on
-// one thread, in the same order.
+// (see the top of this file), on up to threads threads; returns the number of contacts.
+// Tracking contacts runs on one thread, in the same order; history saved goes to each
+// block's own list (see SavedHistories).
 template <gran_model M, bool Track = false>
 inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams kp,
                           SavedHistories *saved, PairScratch &scratch, size_t threads,
@@ -342,7 +352,8 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
     scratch.spills.resize(count);
     scratch.contacts.assign(count, 0);
     scratch.done.assign(count, 0);
-    if (saved || Track) threads = 1;
+    if (saved) saved->cover(count);
+    if (Track) threads = 1;
     const bool equal = all_equal(p.radius.data(), p.size());
     // Each thread starts on a phase's blocks of one contiguous range of rows, so that the
     // particles' lines stay in its core's cache, and then takes blocks left of the others'
@@ -384,7 +395,7 @@ inline size_t pair_forces(Particles &p, NeighborList &list, const KernelParams k
                 std::fill(p.torque.begin() + 3 * blocks.begin(b), p.torque.begin() + 3 * reach, 0.0);
             }
             const BlockOutput out{reach, arrays.pools ? &arrays.pools[b] : nullptr, &scratch.spills[b],
-                                  saved, tracker, constants};
+                                  saved ? &saved->of(b) : nullptr, tracker, constants};
             scratch.contacts[b] = equal ? block_pairs<M, Track, true>(arrays, kp, blocks.begin(b), blocks.end(b), out)
                                         : block_pairs<M, Track, false>(arrays, kp, blocks.begin(b), blocks.end(b), out);
         }

@@ -114,6 +114,46 @@ static inline void add_lattice(gran_system *sys, const size_t n[3], const lattic
     free(rho);
 }
 
+/* side x side pairs of spheres 3 apart in x and y (side 1: the pair alone, in a box of
+ * 20), each a frozen sphere and one that falls onto it sideways under gravity and slides
+ * on it, stepped until they touch (200 steps of 1e-4, xmu 0.5): a contact whose history
+ * the setup evaluation rescales once the friction is lowered. With many pairs, the
+ * contacts lie in several blocks of the pair loop (at least 512 particles a block). */
+static inline gran_system *sliding_pairs(size_t side) {
+    const double lo[3] = {0, 0, 0}, hi[3] = {fmax(20.0, 3.0 * (double)side + 10.0), fmax(20.0, 3.0 * (double)side + 10.0), 20};
+    static const int open[3] = {0, 0, 0};
+    gran_system *sys = make_system(lo, hi, open, 1e-4, GRAN_HOOKE_HISTORY, 2000, 50, 0.5, 1);
+    const double g[3] = {0, 0, -10};
+    const size_t pairs = side * side;
+    double *x = calloc(6 * pairs, sizeof *x), *v = calloc(6 * pairs, sizeof *v);
+    double *r = calloc(2 * pairs, sizeof *r), *rho = calloc(2 * pairs, sizeof *rho);
+    assert_non_null(x);
+    assert_non_null(v);
+    assert_non_null(r);
+    assert_non_null(rho);
+    for (size_t k = 0; k < pairs; ++k) {
+        const double at[3] = {5.0 + 3.0 * (double)(k % side), 5.0 + 3.0 * (double)(k / side), 5.0};
+        const double offset[3] = {0.3, 0.0, 0.95};
+        for (int d = 0; d < 3; ++d) {
+            x[6 * k + d] = at[d];
+            x[6 * k + 3 + d] = at[d] + offset[d];
+        }
+        v[6 * k + 3] = 0.5;
+        r[2 * k] = r[2 * k + 1] = 0.5;
+        rho[2 * k] = rho[2 * k + 1] = 1.0;
+    }
+    assert_ok(gran_set_gravity(sys, g), sys);
+    assert_ok(gran_add_particles(sys, 2 * pairs, x, v, NULL, r, rho, NULL), sys);
+    for (size_t k = 0; k < pairs; ++k) assert_ok(gran_set_frozen(sys, (int64_t)(2 * k), 1), sys);
+    assert_ok(gran_step(sys, 200), sys);
+    assert_true(gran_contact_count(sys) == pairs);
+    free(x);
+    free(v);
+    free(r);
+    free(rho);
+    return sys;
+}
+
 /* Everything observable about the particles, for "unchanged" and "identical" checks. */
 typedef struct {
     size_t n;

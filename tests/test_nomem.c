@@ -120,22 +120,32 @@ static void test_setters_all_or_nothing(void **state) {
     remove(DATA);
 }
 
+/* The system of step_runs_out(), before the call that fails. */
+static gran_system *before_step(int threads, int mid_step) {
+    /* on threads, enough particles for several blocks of the pair loop, and no
+       tracking, which runs it on one thread */
+    gran_system *sys = threads > 1 ? falling(3000, 24, 0) : scene();
+    assert_ok(gran_set_skin(sys, 0.05), sys); /* a setup, and rebuilds soon */
+    assert_ok(gran_set_threads(sys, threads), sys);
+    if (mid_step) assert_ok(gran_step(sys, 1), sys);
+    return sys;
+}
+
 /* gran_step may run out in its setup (then nothing changed) or mid-step, while the
  * neighbor list is rebuilt or forces are evaluated (then the steps before are kept, the
  * contacts and the budget wait for the next call, and that call starts with a setup).
  * Either way it returns GRAN_ERR_NOMEM, the system goes on stepping, and the energy
- * budget still balances. With mid_step, the setup has been done before the failing
- * call, so that every failure comes mid-step. */
+ * budget still balances. A system whose setup ran out then goes on as one that never
+ * failed, to the bit: its evaluation's changes to forces and history were all put back,
+ * on threads too. With mid_step, the setup has been done before the failing call, so
+ * that every failure comes mid-step. */
 static void step_runs_out(int threads, int mid_step) {
-    long failures = 0;
+    long failures = 0, in_setup = 0;
+    gran_system *twin = before_step(threads, mid_step);
+    assert_ok(gran_step(twin, 200), twin);
     /* every allocation in turn, but a sample of them in the setup alone */
     for (long k = 0;; k += threads > 1 || mid_step ? 1 : 1 + k / 4) {
-        /* on threads, enough particles for several blocks of the pair loop, and no
-           tracking, which runs it on one thread */
-        gran_system *sys = threads > 1 ? falling(3000, 24, 0) : scene();
-        assert_ok(gran_set_skin(sys, 0.05), sys); /* a setup, and rebuilds soon */
-        assert_ok(gran_set_threads(sys, threads), sys);
-        if (mid_step) assert_ok(gran_step(sys, 1), sys);
+        gran_system *sys = before_step(threads, mid_step);
         nomem_fail_after(k);
         /* mid-step, long enough for rebuilds, new contacts and a reordering */
         const gran_status st = gran_step(sys, threads > 1 ? 50 : mid_step ? 2000 : 200);
@@ -148,12 +158,17 @@ static void step_runs_out(int threads, int mid_step) {
             fail_msg("gran_step with allocation %ld failing returned %s: %s", k,
                      gran_status_string(st), gran_last_error(sys));
         ++failures;
+        const int setup_failed = strstr(gran_last_error(sys), "restarts with a setup evaluation") == NULL;
         if (mid_step) {
-            assert_non_null(strstr(gran_last_error(sys), "restarts with a setup evaluation"));
+            assert_false(setup_failed);
             gran_energy e;
             assert_status_msg(gran_get_energy_budget(sys, &e), GRAN_ERR_STATE, sys, "failed in the middle");
         }
         assert_ok(gran_step(sys, 200), sys);
+        if (setup_failed) {
+            assert_systems_identical(sys, twin);
+            ++in_setup;
+        }
         if (threads == 1) { /* the budget needs contact tracking */
             gran_energy e;
             assert_ok(gran_get_energy_budget(sys, &e), sys);
@@ -167,9 +182,11 @@ static void step_runs_out(int threads, int mid_step) {
         }
         gran_destroy(sys);
     }
-    print_message("gran_step on %d threads%s: %ld allocation failures, each survived\n", threads,
-                  mid_step ? ", set up before" : "", failures);
+    print_message("gran_step on %d threads%s: %ld allocation failures, each survived (%ld in the setup)\n",
+                  threads, mid_step ? ", set up before" : "", failures, in_setup);
     assert_true(failures > 0);
+    assert_true(mid_step || in_setup > 0);
+    gran_destroy(twin);
 }
 
 static void test_step_runs_out(void **state) {
@@ -196,6 +213,65 @@ static void test_threaded_step_runs_out(void **state) {
     step_runs_out(2, 0);
 }
 
+/* A setup evaluation that rescales the history of contacts in every block of the pair
+ * loop, running out while the blocks save what they change (each in a list of its own):
+ * with the friction raised again, the system goes on as one that never took the call,
+ * to the bit. On 2 threads, the blocks save in parallel; with contact tracking, on one
+ * thread, each contact is also recorded as it is evaluated. */
+static gran_system *with_friction(gran_system *sys, double xmu) {
+    assert_ok(gran_set_pair_style(sys, GRAN_HOOKE_HISTORY, 2000, 50, xmu, 1), sys);
+    return sys;
+}
+static gran_system *lowered_friction(int threads, int tracking) {
+    gran_system *sys = sliding_pairs(40); /* 3200 particles in 7 blocks */
+    assert_ok(gran_set_threads(sys, threads), sys);
+    assert_ok(gran_track_contacts(sys, tracking), sys);
+    return with_friction(sys, 0.001);
+}
+
+static void setup_runs_out_saving(int threads, int tracking) {
+    gran_system *twin = with_friction(lowered_friction(threads, tracking), 0.5);
+    assert_ok(gran_step(twin, 50), twin);
+    long failures = 0;
+    for (long k = 0;; ++k) {
+        gran_system *sys = lowered_friction(threads, tracking);
+        nomem_fail_after(k);
+        const gran_status st = gran_step(sys, 1);
+        nomem_fail_after(-1);
+        if (st == GRAN_OK) {
+            gran_destroy(sys);
+            break;
+        }
+        if (st != GRAN_ERR_NOMEM)
+            fail_msg("gran_step with allocation %ld failing returned %s: %s", k, gran_status_string(st),
+                     gran_last_error(sys));
+        /* (one that ran out in the step after the setup kept the setup) */
+        const int in_setup = strstr(gran_last_error(sys), "restarts with a setup evaluation") == NULL;
+        failures += in_setup;
+        assert_ok(gran_step(with_friction(sys, 0.5), 50), sys);
+        if (in_setup) assert_systems_identical(sys, twin);
+        gran_destroy(sys);
+    }
+    print_message("a saving setup on %d threads%s: %ld allocation failures, each put back\n", threads,
+                  tracking ? ", tracking contacts" : "", failures);
+    assert_true(failures > 0);
+    gran_destroy(twin);
+}
+
+static void test_threaded_setup_runs_out_saving(void **state) {
+    (void)state;
+    gran_system *probe = sliding_pairs(1);
+    const gran_status st = gran_set_threads(probe, 2);
+    gran_destroy(probe);
+    if (st == GRAN_ERR_RANGE) skip(); /* a build without OpenMP */
+    setup_runs_out_saving(2, 0);
+}
+
+static void test_tracked_setup_runs_out_saving(void **state) {
+    (void)state;
+    setup_runs_out_saving(1, 1);
+}
+
 int main(void) {
     /* Valgrind, for one, puts its own operator new in front of the library's calls */
     gran_system *probe = NULL;
@@ -212,6 +288,8 @@ int main(void) {
         cmocka_unit_test(test_step_runs_out),
         cmocka_unit_test(test_step_runs_out_mid_step),
         cmocka_unit_test(test_threaded_step_runs_out),
+        cmocka_unit_test(test_threaded_setup_runs_out_saving),
+        cmocka_unit_test(test_tracked_setup_runs_out_saving),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -29,25 +29,21 @@ static void test_refused_setup_keeps_forces_per_id(void **state) {
 }
 
 /* Two systems through the same setters, one with a refused step in between, go on
- * identically: the setup's Coulomb rescaling of history was undone. */
-static gran_system *sliding_pair(void) {
-    gran_system *sys = make_system(LO, HI, OPEN, 1e-4, GRAN_HOOKE_HISTORY, 2000, 50, 0.5, 1);
-    const double g[3] = {0, 0, -10};
-    const double x[6] = {5, 5, 5, 5.3, 5, 5.95}, v[6] = {0, 0, 0, 0.5, 0, 0};
-    const double r[2] = {0.5, 0.5}, rho[2] = {1, 1};
-    assert_ok(gran_set_gravity(sys, g), sys);
-    assert_ok(gran_add_particles(sys, 2, x, v, NULL, r, rho, NULL), sys);
-    assert_ok(gran_set_frozen(sys, 0, 1), sys);
-    assert_ok(gran_step(sys, 200), sys);
-    assert_true(gran_contact_count(sys) == 1);
-    return sys;
-}
-
-static void test_refused_setup_keeps_history(void **state) {
-    (void)state;
-    gran_system *a = sliding_pair(), *b = sliding_pair();
+ * identically: the setup's Coulomb rescaling of history was undone. With many pairs on
+ * two threads, the blocks of the pair loop save what they change in parallel. */
+static void refused_setup_keeps_history(size_t side, int threads) {
+    gran_system *a = sliding_pairs(side), *b = sliding_pairs(side);
     gran_system *both[2] = {a, b};
     for (int k = 0; k < 2; ++k) {
+        if (threads > 1) {
+            const gran_status st = gran_set_threads(both[k], threads);
+            if (st == GRAN_ERR_RANGE) { /* a build without OpenMP */
+                gran_destroy(a);
+                gran_destroy(b);
+                skip();
+            }
+            assert_ok(st, both[k]);
+        }
         /* a friction so low that the setup evaluation rescales the history */
         assert_ok(gran_set_pair_style(both[k], GRAN_HOOKE_HISTORY, 2000, 50, 0.001, 1), both[k]);
         assert_ok(gran_set_timestep(both[k], 1.0), both[k]);
@@ -61,12 +57,23 @@ static void test_refused_setup_keeps_history(void **state) {
     gran_destroy(b);
 }
 
+static void test_refused_setup_keeps_history(void **state) {
+    (void)state;
+    refused_setup_keeps_history(1, 1);
+}
+
+/* 1600 pairs: 3200 particles in 7 blocks */
+static void test_refused_threaded_setup_keeps_history(void **state) {
+    (void)state;
+    refused_setup_keeps_history(40, 2);
+}
+
 /* A step refused as unstable leaves a system that can be inspected, saved and loaded,
  * and the message names the particle and the step: here a particle given a speed that
  * would carry it past skin/2 (0.05) in one step of 1e-4. */
 static void test_unstable_run_can_be_saved(void **state) {
     (void)state;
-    gran_system *sys = sliding_pair();
+    gran_system *sys = sliding_pairs(1);
     const double v[6] = {0, 0, 0, 600.0, 0, 0}; /* 0.06 per step */
     assert_ok(gran_set_velocities(sys, v, 2), sys);
     const gran_status st = gran_step(sys, 100);
@@ -216,6 +223,7 @@ int main(void) {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_refused_setup_keeps_forces_per_id),
         cmocka_unit_test(test_refused_setup_keeps_history),
+        cmocka_unit_test(test_refused_threaded_setup_keeps_history),
         cmocka_unit_test(test_unstable_run_can_be_saved),
         cmocka_unit_test(test_box_length_overflow_is_refused),
         cmocka_unit_test(test_mass_out_of_range_is_refused),
