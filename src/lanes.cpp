@@ -339,8 +339,19 @@ template <bool Held>
     return i;
 }
 
-// kick_runs<0> and <1> (with or without the kick) on whole groups from begin on; returns
-// the first particle it left.
+// Where held external forces are (6 values per particle, force then torque), the
+// external force of each value of register r of a group's stride-3 values, from the
+// group's first particle's: value q = 3i + 8r + l is axis k = q mod 3 of particle
+// (q - k) / 3, held at 6 (q - k) / 3 + k = 2q - k; k depends on r and l alone. The
+// torque's is 3 further.
+[[gnu::target("avx512f")]] inline __m512i external_offsets(int r) {
+    int64_t at[8];
+    for (int l = 0; l < 8; ++l) at[l] = 16 * r + 2 * l - (2 * r + l) % 3;
+    return _mm512_loadu_si512(at);
+}
+
+// kick_runs (with or without the kick) on whole groups from begin on; returns the first
+// particle it left.
 template <int Fields, bool Kick>
 [[gnu::target("avx512f")]] size_t kick_groups(const VerletArrays &a, const FieldForces *fields, size_t begin,
                                               size_t end, double limit, Displacements &next, double &most) {
@@ -350,6 +361,7 @@ template <int Fields, bool Kick>
                                 _mm512_set_pd(g[2], g[1], g[0], g[2], g[1], g[0], g[2], g[1])};
     const __m512d zero = _mm512_setzero_pd(), dtv = _mm512_set1_pd(a.dtv), huge = _mm512_set1_pd(HUGE_VAL),
                   bound = _mm512_set1_pd(limit);
+    const __m512i external_at[3] = {external_offsets(0), external_offsets(1), external_offsets(2)};
     __m512d largest = zero, lo[3], hi[3];
     for (int r = 0; r < 3; ++r) {
         lo[r] = huge;
@@ -368,7 +380,12 @@ template <int Fields, bool Kick>
                 // frozen particles report no force and no torque (FieldForces::apply)
                 const __mmask8 held =
                     _mm512_test_epi64_mask(_mm512_castpd_si512(spread(r, frozen)), _mm512_set1_epi64(0xff));
-                const __m512d total = _mm512_add_pd(fr, _mm512_mul_pd(spread(r, group.mass), gravity[r]));
+                __m512d total = _mm512_add_pd(fr, _mm512_mul_pd(spread(r, group.mass), gravity[r]));
+                if constexpr (Fields == 2) {
+                    const double *external = fields->external + 6 * i;
+                    total = _mm512_add_pd(total, _mm512_mask_i64gather_pd(zero, 0xff, external_at[r], external, 8));
+                    tr = _mm512_add_pd(tr, _mm512_mask_i64gather_pd(zero, 0xff, external_at[r], external + 3, 8));
+                }
                 fr = _mm512_mask_blend_pd(held, total, zero);
                 tr = _mm512_mask_blend_pd(held, tr, zero);
                 _mm512_storeu_pd(a.f + at, fr); // without fields, f and t stay as they are
@@ -426,12 +443,11 @@ template <int Fields, bool Kick = true>
 [[gnu::always_inline]] inline double kick_all(const VerletArrays &a, const FieldForces *fields, size_t begin,
                                               size_t end, double limit, Displacements &next) {
 #if defined(GRAN_KICK_AVX512)
-    if constexpr (Fields != 2) // (held external forces: the scalar loop)
-        if (__builtin_cpu_supports("avx512f")) {
-            double most = 0.0;
-            const size_t rest = kick_groups<Fields, Kick>(a, fields, begin, end, limit, next, most);
-            return std::max(most, kick_runs<Fields, Kick>(a, fields, rest, end, limit, next));
-        }
+    if (__builtin_cpu_supports("avx512f")) {
+        double most = 0.0;
+        const size_t rest = kick_groups<Fields, Kick>(a, fields, begin, end, limit, next, most);
+        return std::max(most, kick_runs<Fields, Kick>(a, fields, rest, end, limit, next));
+    }
 #endif
     return kick_runs<Fields, Kick>(a, fields, begin, end, limit, next);
 }

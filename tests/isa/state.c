@@ -34,11 +34,13 @@ enum { NX = 10, NY = 10, NZ = 8, N = NX * NY * NZ, STEPS = 400 };
  * thread's particles end in a part group of 8 (the AVX-512 Verlet loops take groups of
  * 8, the scalar loops the rest); its box is periodic in z too, so that the neighbor
  * search's fast axis (the one of fewest cells, x) wraps, and the AVX-512 search's strips
- * of cells along it are cut at the wrap. */
+ * of cells along it are cut at the wrap. Variant 3 is variant 2 with held external forces,
+ * which the second kick then adds too. */
 static void run(gran_model model, int variant) {
     static double x[3 * N], v[3 * N], w[3 * N], r[N], rho[N], fext[3 * N], text[3 * N];
     const double lo[3] = {0, 0, 0}, hi[3] = {NX, NY, 12}, g[3] = {0.3, 0.1, -9.81};
-    const int periodic[3] = {1, 1, variant == 2};
+    const int on_floor = variant < 2, external = variant == 0 || variant == 3;
+    const int periodic[3] = {1, 1, !on_floor};
     uint64_t seed = 7 + (uint64_t)model;
     for (size_t i = 0; i < N; ++i) {
         const size_t c[3] = {i % NX, (i / NX) % NY, i / (NX * NY)};
@@ -63,14 +65,14 @@ static void run(gran_model model, int variant) {
         check(gran_set_tangential(sys, 0.4 * 2e5, 25.0), sys, "tangential");
     }
     check(gran_set_gravity(sys, g), sys, "gravity");
-    const size_t n = variant == 2 ? N - 5 : N;
+    const size_t n = on_floor ? N : N - 5;
     check(gran_add_particles(sys, n, x, v, w, r, rho, NULL), sys, "add");
     check(gran_set_frozen(sys, 7, 1), sys, "frozen");
     for (int64_t id = 0; variant == 1 && id < NX * NY; ++id) check(gran_set_frozen(sys, id, 1), sys, "frozen");
-    if (variant == 0) check(gran_set_external(sys, fext, text, N), sys, "external");
+    if (external) check(gran_set_external(sys, fext, text, n), sys, "external");
     int id = -1;
-    if (variant == 2) check(gran_set_threads(sys, 3), sys, "threads");
-    else check(gran_add_wall_plane(sys, 2, 0.0, +1, &id), sys, "wall");
+    if (on_floor) check(gran_add_wall_plane(sys, 2, 0.0, +1, &id), sys, "wall");
+    else check(gran_set_threads(sys, 3), sys, "threads");
     check(gran_step(sys, STEPS), sys, "step");
     size_t size = 0;
     check(gran_save_buffer(sys, NULL, 0, &size), sys, "size");
@@ -88,6 +90,6 @@ int main(void) {
 #endif
     const gran_model models[4] = {GRAN_HOOKE, GRAN_HOOKE_HISTORY, GRAN_HERTZ_HISTORY, GRAN_HERTZIAN};
     for (int m = 0; m < 4; ++m)
-        for (int variant = 0; variant < 3; ++variant) run(models[m], variant);
+        for (int variant = 0; variant < 4; ++variant) run(models[m], variant);
     return 0;
 }
