@@ -342,8 +342,8 @@ template <bool Held>
 // Where held external forces are (6 values per particle, force then torque), the
 // external force of each value of register r of a group's stride-3 values, from the
 // group's first particle's: value q = 3i + 8r + l is axis k = q mod 3 of particle
-// (q - k) / 3, held at 6 (q - k) / 3 + k = 2q - k; k depends on r and l alone. The
-// torque's is 3 further.
+// (q - k) / 3, held at 6 (q - k) / 3 + k = 2q - k, which is 16r + 2l - k from 6i, with
+// k = (2r + l) mod 3 (as 8 = 2 mod 3). The torque's is 3 further.
 [[gnu::target("avx512f")]] inline __m512i external_offsets(int r) {
     int64_t at[8];
     for (int l = 0; l < 8; ++l) at[l] = 16 * r + 2 * l - (2 * r + l) % 3;
@@ -382,6 +382,8 @@ template <int Fields, bool Kick>
                     _mm512_test_epi64_mask(_mm512_castpd_si512(spread(r, frozen)), _mm512_set1_epi64(0xff));
                 __m512d total = _mm512_add_pd(fr, _mm512_mul_pd(spread(r, group.mass), gravity[r]));
                 if constexpr (Fields == 2) {
+                    // (masked gathers with every lane on: GCC 12's plain gather leaves its
+                    // source undefined and warns)
                     const double *external = fields->external + 6 * i;
                     total = _mm512_add_pd(total, _mm512_mask_i64gather_pd(zero, 0xff, external_at[r], external, 8));
                     tr = _mm512_add_pd(tr, _mm512_mask_i64gather_pd(zero, 0xff, external_at[r], external + 3, 8));

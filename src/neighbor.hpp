@@ -188,7 +188,9 @@ public:
         return pool.shear(slot_[e]);
     }
     // Put back history saved while an evaluation changed it (see pair_forces). Slots
-    // freed on the way are taken again, so this does not allocate.
+    // freed on the way are taken again, so this does not allocate; each block's in
+    // reverse, so that its pool's free list (last in, first out) gives each entry the
+    // slot it had.
     void restore(const SavedHistories &saved) {
         for (size_t b = 0; b < saved.blocks().size(); ++b) {
             const BulkVector<SavedHistory> &block = saved.blocks()[b];

@@ -114,13 +114,23 @@ static inline void add_lattice(gran_system *sys, const size_t n[3], const lattic
     free(rho);
 }
 
+/* Whether this build steps systems on OpenMP threads (gran_set_threads() takes 2). */
+static inline int threads_supported(void) {
+    gran_system *sys = NULL;
+    assert_int_equal(gran_create(&sys), GRAN_OK);
+    const gran_status st = gran_set_threads(sys, 2);
+    gran_destroy(sys);
+    return st == GRAN_OK;
+}
+
 /* side x side pairs of spheres 3 apart in x and y (side 1: the pair alone, in a box of
  * 20), each a frozen sphere and one that falls onto it sideways under gravity and slides
  * on it, stepped until they touch (200 steps of 1e-4, xmu 0.5): a contact whose history
  * the setup evaluation rescales once the friction is lowered. With many pairs, the
  * contacts lie in several blocks of the pair loop (at least 512 particles a block). */
 static inline gran_system *sliding_pairs(size_t side) {
-    const double lo[3] = {0, 0, 0}, hi[3] = {fmax(20.0, 3.0 * (double)side + 10.0), fmax(20.0, 3.0 * (double)side + 10.0), 20};
+    const double length = fmax(20.0, 3.0 * (double)side + 10.0);
+    const double lo[3] = {0, 0, 0}, hi[3] = {length, length, 20};
     static const int open[3] = {0, 0, 0};
     gran_system *sys = make_system(lo, hi, open, 1e-4, GRAN_HOOKE_HISTORY, 2000, 50, 0.5, 1);
     const double g[3] = {0, 0, -10};

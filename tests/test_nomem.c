@@ -206,10 +206,7 @@ static void test_step_runs_out_mid_step(void **state) {
  * of them fail in the other thread, in its parts of the neighbor search). */
 static void test_threaded_step_runs_out(void **state) {
     (void)state;
-    gran_system *probe = scene();
-    const gran_status st = gran_set_threads(probe, 2);
-    gran_destroy(probe);
-    if (st == GRAN_ERR_RANGE) skip(); /* a build without OpenMP */
+    if (!threads_supported()) skip();
     step_runs_out(2, 0);
 }
 
@@ -217,13 +214,14 @@ static void test_threaded_step_runs_out(void **state) {
  * loop, running out while the blocks save what they change (each in a list of its own):
  * with the friction raised again, the system goes on as one that never took the call,
  * to the bit. On 2 threads, the blocks save in parallel; with contact tracking, on one
- * thread, each contact is also recorded as it is evaluated. */
+ * thread, each contact is also recorded as it is evaluated. This checks that nothing is
+ * changed before it is saved; test_rollback checks that everything changed is saved. */
 static gran_system *with_friction(gran_system *sys, double xmu) {
     assert_ok(gran_set_pair_style(sys, GRAN_HOOKE_HISTORY, 2000, 50, xmu, 1), sys);
     return sys;
 }
 static gran_system *lowered_friction(int threads, int tracking) {
-    gran_system *sys = sliding_pairs(40); /* 3200 particles in 7 blocks */
+    gran_system *sys = sliding_pairs(23); /* 1058 particles in 3 blocks, both phases */
     assert_ok(gran_set_threads(sys, threads), sys);
     assert_ok(gran_track_contacts(sys, tracking), sys);
     return with_friction(sys, 0.001);
@@ -258,15 +256,15 @@ static void setup_runs_out_saving(int threads, int tracking) {
     gran_destroy(twin);
 }
 
+/* On 2 threads, where the blocks save in parallel. */
 static void test_threaded_setup_runs_out_saving(void **state) {
     (void)state;
-    gran_system *probe = sliding_pairs(1);
-    const gran_status st = gran_set_threads(probe, 2);
-    gran_destroy(probe);
-    if (st == GRAN_ERR_RANGE) skip(); /* a build without OpenMP */
+    if (!threads_supported()) skip();
     setup_runs_out_saving(2, 0);
 }
 
+/* With contact tracking, on one thread: each contact is recorded as it is evaluated, and
+ * its history is saved before the record, which may run out. */
 static void test_tracked_setup_runs_out_saving(void **state) {
     (void)state;
     setup_runs_out_saving(1, 1);

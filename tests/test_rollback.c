@@ -29,43 +29,54 @@ static void test_refused_setup_keeps_forces_per_id(void **state) {
 }
 
 /* Two systems through the same setters, one with a refused step in between, go on
- * identically: the setup's Coulomb rescaling of history was undone. With many pairs on
- * two threads, the blocks of the pair loop save what they change in parallel. */
-static void refused_setup_keeps_history(size_t side, int threads) {
+ * identically: what the setup evaluation changed of the history was undone, the Coulomb
+ * rescaling of sliding contacts (with the friction lowered) or the erasing of opened
+ * ones (with the upper spheres lifted off), whose slots go back to their blocks' pools.
+ * With many pairs on two threads, the blocks of the pair loop save what they change in
+ * parallel, each in a list of its own. */
+typedef enum { RESCALED, OPENED } history_change;
+
+static void refused_setup_keeps_history(size_t side, int threads, history_change change) {
+    if (threads > 1 && !threads_supported()) skip();
     gran_system *a = sliding_pairs(side), *b = sliding_pairs(side);
     gran_system *both[2] = {a, b};
+    const size_t n = gran_count(a);
+    double *x = malloc(3 * n * sizeof *x), *lifted = malloc(3 * n * sizeof *lifted);
+    assert_non_null(x);
+    assert_non_null(lifted);
+    assert_ok(gran_get_positions(a, x, n), a);
+    memcpy(lifted, x, 3 * n * sizeof *x);
+    for (size_t k = 1; k < n; k += 2) lifted[3 * k + 2] += 0.02; /* ids 1, 3, ...: the upper spheres */
     for (int k = 0; k < 2; ++k) {
-        if (threads > 1) {
-            const gran_status st = gran_set_threads(both[k], threads);
-            if (st == GRAN_ERR_RANGE) { /* a build without OpenMP */
-                gran_destroy(a);
-                gran_destroy(b);
-                skip();
-            }
-            assert_ok(st, both[k]);
-        }
-        /* a friction so low that the setup evaluation rescales the history */
-        assert_ok(gran_set_pair_style(both[k], GRAN_HOOKE_HISTORY, 2000, 50, 0.001, 1), both[k]);
+        assert_ok(gran_set_threads(both[k], threads), both[k]);
+        if (change == RESCALED) assert_ok(gran_set_pair_style(both[k], GRAN_HOOKE_HISTORY, 2000, 50, 0.001, 1), both[k]);
+        else assert_ok(gran_set_positions(both[k], lifted, n), both[k]);
         assert_ok(gran_set_timestep(both[k], 1.0), both[k]);
         if (k == 0) assert_int_equal(gran_step(a, 1), GRAN_ERR_UNSTABLE);
-        assert_ok(gran_set_pair_style(both[k], GRAN_HOOKE_HISTORY, 2000, 50, 0.5, 1), both[k]);
+        if (change == RESCALED) assert_ok(gran_set_pair_style(both[k], GRAN_HOOKE_HISTORY, 2000, 50, 0.5, 1), both[k]);
+        else assert_ok(gran_set_positions(both[k], x, n), both[k]);
         assert_ok(gran_set_timestep(both[k], 1e-4), both[k]);
         assert_ok(gran_step(both[k], 50), both[k]);
     }
     assert_systems_identical(a, b);
+    free(x);
+    free(lifted);
     gran_destroy(a);
     gran_destroy(b);
 }
 
+/* One pair, on one thread. */
 static void test_refused_setup_keeps_history(void **state) {
     (void)state;
-    refused_setup_keeps_history(1, 1);
+    refused_setup_keeps_history(1, 1, RESCALED);
+    refused_setup_keeps_history(1, 1, OPENED);
 }
 
 /* 1600 pairs: 3200 particles in 7 blocks */
 static void test_refused_threaded_setup_keeps_history(void **state) {
     (void)state;
-    refused_setup_keeps_history(40, 2);
+    refused_setup_keeps_history(40, 2, RESCALED);
+    refused_setup_keeps_history(40, 2, OPENED);
 }
 
 /* A step refused as unstable leaves a system that can be inspected, saved and loaded,
