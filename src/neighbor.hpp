@@ -97,6 +97,17 @@ struct SavedHistory {
 // be evaluated on any threads and put back in any order. The lists' storage is kept.
 class SavedHistories {
 public:
+    SavedHistories() = default;
+    SavedHistories(SavedHistories &&) = default;
+    SavedHistories &operator=(SavedHistories &&other) noexcept {
+        if (this != &other) {
+            release();
+            blocks_ = std::move(other.blocks_);
+        }
+        return *this;
+    }
+    ~SavedHistories() { release(); }
+
     void clear() noexcept {
         for (BulkVector<SavedHistory> &block : blocks_) block.clear();
     }
@@ -108,6 +119,17 @@ public:
     const std::vector<BulkVector<SavedHistory>> &blocks() const { return blocks_; }
 
 private:
+    // The lists are freed together, each maybe below the size from which a freed block's
+    // pages go back (see storage.hpp): once they reach it together, all of theirs go back
+    // (at a million particles, 5 MB in 32 lists stayed resident after each setup).
+    void release() noexcept {
+        size_t bytes = 0;
+        for (const BulkVector<SavedHistory> &block : blocks_) bytes += block.capacity() * sizeof(SavedHistory);
+        if (bytes >= kReleasedAtLeast)
+            for (BulkVector<SavedHistory> &block : blocks_)
+                release_range(block.data(), block.capacity() * sizeof(SavedHistory));
+    }
+
     std::vector<BulkVector<SavedHistory>> blocks_;
 };
 

@@ -82,7 +82,11 @@ static gran_system *pressed_lattice(void) {
 /* Four setups in turn (a setter, then a step), each reordering the particles with the
  * history of about three contacts a particle: the process then holds resident at most
  * 8 bytes per particle more than its allocations use. (The figure reads below zero,
- * since mapped blocks count whole though not all their pages are touched.) */
+ * since mapped blocks count whole though not all their pages are touched.) Every other
+ * setup lowers the friction so that its evaluation rescales the history of a fifth to a third
+ * of the contacts and saves it to put back, in a list per block of the pair loop, each
+ * under a MiB: the setups leave at most 4 bytes per particle more resident beyond what
+ * is in use than the first steps did (12.5 when the lists stayed in the heap). */
 static void test_setups_give_memory_back(void **state) {
     (void)state;
 #if defined(HAVE_MALLINFO2)
@@ -97,18 +101,20 @@ static void test_setups_give_memory_back(void **state) {
         skip();
     }
     assert_ok(gran_step(sys, 10), sys);
+    const double stepped = resident_unused();
     assert_true(gran_contact_count(sys) > 2 * (size_t)N);
     assert_true(gran_neighbor_count(sys) > 2 * gran_contact_count(sys));
     for (int k = 0; k < 4; ++k) {
-        assert_ok(gran_set_skin(sys, 0.5), sys); /* unchanged, but the next step sets up */
+        assert_ok(gran_set_pair_style(sys, GRAN_HOOKE_HISTORY, 2e5, 50.0, k % 2 ? 0.5 : 0.1, 1), sys);
         assert_ok(gran_step(sys, 1), sys);
     }
-    const double held = (resident_unused() - before) / N;
+    const double unused = resident_unused(), held = (unused - before) / N, added = (unused - stepped) / N;
     printf("%d particles, %.2f contacts and %.2f listed pairs each: resident beyond what is in use "
-           "%.1f bytes per particle (at most 8)\n",
-           N, (double)gran_contact_count(sys) / N, (double)gran_neighbor_count(sys) / N, held);
+           "%.1f bytes per particle (at most 8), %.1f more than after the first steps (at most 4)\n",
+           N, (double)gran_contact_count(sys) / N, (double)gran_neighbor_count(sys) / N, held, added);
     gran_destroy(sys);
     if (held > 8.0) fail_msg("the process holds %.1f bytes per particle that it does not use", held);
+    if (added > 4.0) fail_msg("the setups left %.1f bytes per particle resident that are not in use", added);
 #else
     skip();
 #endif
