@@ -344,11 +344,14 @@ template <bool Held>
 // group's first particle's: value q = 3i + 8r + l is axis k = q mod 3 of particle
 // (q - k) / 3, held at 6 (q - k) / 3 + k = 2q - k, which is 16r + 2l - k from 6i, with
 // k = (2r + l) mod 3 (as 8 = 2 mod 3). The torque's is 3 further.
-[[gnu::target("avx512f")]] inline __m512i external_offsets(int r) {
-    int64_t at[8];
-    for (int l = 0; l < 8; ++l) at[l] = 16 * r + 2 * l - (2 * r + l) % 3;
-    return _mm512_loadu_si512(at);
-}
+struct ExternalOffsets {
+    alignas(64) int64_t at[3][8];
+    constexpr ExternalOffsets() : at{} {
+        for (int r = 0; r < 3; ++r)
+            for (int l = 0; l < 8; ++l) at[r][l] = 16 * r + 2 * l - (2 * r + l) % 3;
+    }
+};
+constexpr ExternalOffsets kExternalOffsets;
 
 // kick_runs (with or without the kick) on whole groups from begin on; returns the first
 // particle it left.
@@ -361,7 +364,6 @@ template <int Fields, bool Kick>
                                 _mm512_set_pd(g[2], g[1], g[0], g[2], g[1], g[0], g[2], g[1])};
     const __m512d zero = _mm512_setzero_pd(), dtv = _mm512_set1_pd(a.dtv), huge = _mm512_set1_pd(HUGE_VAL),
                   bound = _mm512_set1_pd(limit);
-    const __m512i external_at[3] = {external_offsets(0), external_offsets(1), external_offsets(2)};
     __m512d largest = zero, lo[3], hi[3];
     for (int r = 0; r < 3; ++r) {
         lo[r] = huge;
@@ -385,8 +387,9 @@ template <int Fields, bool Kick>
                     // (masked gathers with every lane on: GCC 12's plain gather leaves its
                     // source undefined and warns)
                     const double *external = fields->external + 6 * i;
-                    total = _mm512_add_pd(total, _mm512_mask_i64gather_pd(zero, 0xff, external_at[r], external, 8));
-                    tr = _mm512_add_pd(tr, _mm512_mask_i64gather_pd(zero, 0xff, external_at[r], external + 3, 8));
+                    const __m512i offsets = _mm512_load_si512(kExternalOffsets.at[r]);
+                    total = _mm512_add_pd(total, _mm512_mask_i64gather_pd(zero, 0xff, offsets, external, 8));
+                    tr = _mm512_add_pd(tr, _mm512_mask_i64gather_pd(zero, 0xff, offsets, external + 3, 8));
                 }
                 fr = _mm512_mask_blend_pd(held, total, zero);
                 tr = _mm512_mask_blend_pd(held, tr, zero);

@@ -101,12 +101,15 @@ public:
     SavedHistories(SavedHistories &&) = default;
     SavedHistories &operator=(SavedHistories &&other) noexcept {
         if (this != &other) {
-            release();
+            release_pages_together(blocks_);
             blocks_ = std::move(other.blocks_);
         }
         return *this;
     }
-    ~SavedHistories() { release(); }
+    // (the lists are freed together, each maybe under the MiB from which a freed block's
+    // pages go back: at a million particles, 5 MB in 32 lists stayed resident after each
+    // setup)
+    ~SavedHistories() { release_pages_together(blocks_); }
 
     void clear() noexcept {
         for (BulkVector<SavedHistory> &block : blocks_) block.clear();
@@ -119,17 +122,6 @@ public:
     const std::vector<BulkVector<SavedHistory>> &blocks() const { return blocks_; }
 
 private:
-    // The lists are freed together, each maybe below the size from which a freed block's
-    // pages go back (see storage.hpp): once they reach it together, all of theirs go back
-    // (at a million particles, 5 MB in 32 lists stayed resident after each setup).
-    void release() noexcept {
-        size_t bytes = 0;
-        for (const BulkVector<SavedHistory> &block : blocks_) bytes += block.capacity() * sizeof(SavedHistory);
-        if (bytes >= kReleasedAtLeast)
-            for (BulkVector<SavedHistory> &block : blocks_)
-                release_range(block.data(), block.capacity() * sizeof(SavedHistory));
-    }
-
     std::vector<BulkVector<SavedHistory>> blocks_;
 };
 

@@ -53,8 +53,8 @@ void release(const WholePages &pages) noexcept {
 
 } // namespace
 
-void release_pages(void *data, size_t bytes) noexcept {
-    if (bytes < kReleasedAtLeast) return;
+void release_pages(void *data, size_t bytes, size_t least) noexcept {
+    if (bytes < least || bytes == 0) return;
     // The page that holds the block's first byte is kept, even when the block starts on
     // it: an allocator may read there as it frees the block (glibc with memory tagging
     // on arm64 does), and the allocator's own headers before it stay untouched.

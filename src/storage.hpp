@@ -22,12 +22,20 @@
 
 namespace gran {
 
-// Hand the pages of a block of at least kReleasedAtLeast bytes back to the kernel (the
-// whole pages within it, but the one its first byte is on), just before the block is
-// freed; its contents are lost. Smaller blocks are left to the allocator, which reuses
-// them resident.
+// Hand the pages of a block of at least least bytes (kReleasedAtLeast unless said) back
+// to the kernel (the whole pages within it, but the one its first byte is on), just
+// before the block is freed; its contents are lost. Smaller blocks are left to the
+// allocator, which reuses them resident.
 constexpr size_t kReleasedAtLeast = size_t(1) << 20;
-void release_pages(void *data, size_t bytes) noexcept;
+void release_pages(void *data, size_t bytes, size_t least = kReleasedAtLeast) noexcept;
+// The same for vectors whose blocks are freed together, each maybe smaller: once they
+// reach kReleasedAtLeast together, all their pages go back.
+template <class Vs> void release_pages_together(Vs &vectors) noexcept {
+    size_t bytes = 0;
+    for (const auto &v : vectors) bytes += v.capacity() * sizeof(*v.data());
+    if (bytes >= kReleasedAtLeast)
+        for (auto &v : vectors) release_pages(v.data(), v.capacity() * sizeof(*v.data()), 0);
+}
 // Hand back the whole pages in [from, from + bytes) of a block still in use (they fault in
 // afresh, as zeros), where the platform allows it (not with arm64's memory tagging on).
 void release_range(void *from, size_t bytes) noexcept;
