@@ -68,10 +68,10 @@ typedef struct {
     double ns_total, ns_best;       /* per particle-step: all timed steps, fastest block */
     /* per particle, above the RSS before gran_create; after: the RSS once the step after a
        setup has returned */
-    double bytes_timed, bytes_setup, bytes_scheduled, bytes_reorder, bytes_after;
+    double bytes_timed, bytes_setup, bytes_scheduled, bytes_reorder, bytes_after, bytes_insert;
     /* stirred: over the stirred steps, and its RSS after them; builds: the stirred steps' */
     double bytes_stirred, bytes_after_stirred, builds_stirred;
-    double baseline, peak_timed, peak_setup, peak_scheduled, peak_reorder, peak_stirred; /* bytes */
+    double baseline, peak_timed, peak_setup, peak_scheduled, peak_reorder, peak_insert, peak_stirred; /* bytes */
 } result;
 
 static void *allocate_or_die(size_t bytes) {
@@ -270,6 +270,22 @@ typedef struct {
     scale c;
 } job;
 
+/* Add INSERTED spheres above the bed (on an 8 x 8 grid over the first tile), as a pour adds
+ * them, and take the step that sets up after it. */
+enum { INSERTED = 64 };
+static void insert_above(gran_system *sys, const tile *t) {
+    double x[3 * INSERTED], r[INSERTED], rho[INSERTED];
+    for (int k = 0; k < INSERTED; ++k) {
+        x[3 * k] = (k % 8 + 0.5) * t->length[0] / 8;
+        x[3 * k + 1] = (k / 8 + 0.5) * t->length[1] / 8;
+        x[3 * k + 2] = ZHI - 2.0;
+        r[k] = 0.5;
+        rho[k] = 1.0;
+    }
+    check(gran_add_particles(sys, INSERTED, x, NULL, NULL, r, rho, NULL), sys, "gran_add_particles");
+    check(gran_step(sys, 1), sys, "the step after an insertion");
+}
+
 /* Give each free particle of the bed (ids in the order add_tiles() added them) a random
  * velocity of up to vmax per axis, and take the step that sets up after it. */
 static void stir(gran_system *sys, const tile *t, double vmax) {
@@ -288,7 +304,8 @@ static void stir(gran_system *sys, const tile *t, double vmax) {
  * reordering puts storage in cell order with all contacts' history to carry, which the
  * timed steps do not reach; and over one step after a setup (the first step after any
  * change of state reorders too, and copies forces); then the RSS once that step has
- * returned; over the stirred steps, which rebuild, and the RSS after them. glibc keeps
+ * returned; over an insertion and the step after it (the arrays grow, and the history
+ * of the bed goes with the reordering); over the stirred steps, which rebuild, and the RSS after them. glibc keeps
  * small freed blocks resident (the library hands the pages of its
  * large ones back), so the timed figure falls below the setup's only where the setup's
  * transient blocks were large. */
@@ -332,6 +349,11 @@ static void measure(const void *arg, void *out) {
     check(gran_step(sys, 1), sys, "reordering step");
     r->peak_reorder = proc_status_bytes("VmHWM:");
     r->bytes_after = (proc_status_bytes("VmRSS:") - r->baseline) / n;
+
+    reset_peak_rss();
+    insert_above(sys, jb->t);
+    r->peak_insert = proc_status_bytes("VmHWM:");
+    r->bytes_insert = (r->peak_insert - r->baseline) / n;
 
     stir(sys, jb->t, 20.0);
     reset_peak_rss();
@@ -434,12 +456,13 @@ int main(void) {
            "timed steps, from gran_create on (with setup),\n  over the steps on to step %d "
            "(to %d: its scheduled reordering), and over a step after a setup (setup step);\n"
            "  after: the RSS once that step has returned, less the RSS before gran_create;\n"
+           "  insert: over an insertion of %d spheres above the bed and the step after it;\n"
            "  stirred: over %d steps once free particles move at up to 20 d/t per axis (the setup's "
            "step excepted), with the builds they took;\n  held: the RSS after them, less the RSS before gran_create\n",
-           SCHEDULED_REORDERING, SCHEDULED_REORDERING, STIRRED_STEPS);
-    printf("%9s %5s %5s %9s %10s %7s %9s %7s %7s %10s %7s %10s %6s %7s %6s %6s\n", "particles", "tiles", "steps", "KE/p",
+           SCHEDULED_REORDERING, SCHEDULED_REORDERING, INSERTED, STIRRED_STEPS);
+    printf("%9s %5s %5s %9s %10s %7s %9s %7s %7s %10s %7s %10s %6s %6s %7s %6s %6s\n", "particles", "tiles", "steps", "KE/p",
            "contacts/p", "neigh/p", "ns/p-step", "fastest", "bytes/p", "with setup", "to 1000", "setup step",
-           "after", "stirred", "builds", "held");
+           "after", "insert", "stirred", "builds", "held");
     /* The cases run in turn, twice over, and each keeps its faster round: load on a shared
        machine comes and goes over minutes, and would otherwise weigh on whichever size
        happened to run then. */
@@ -450,11 +473,12 @@ int main(void) {
             const job jb = {&t, CASES[k]};
             result measured;
             in_child(measure, &jb, &measured, sizeof measured);
-            printf("%9zu %2dx%-2d %5d %9.2g %10.3f %7.3f %9.1f %7.1f %7.0f %10.0f %7.0f %10.0f %6.0f %7.0f %6.0f %6.0f\n",
+            printf("%9zu %2dx%-2d %5d %9.2g %10.3f %7.3f %9.1f %7.1f %7.0f %10.0f %7.0f %10.0f %6.0f %6.0f %7.0f %6.0f %6.0f\n",
                    measured.n, CASES[k].tiles_x, CASES[k].tiles_y, CASES[k].timed_steps, measured.ke,
                    measured.contacts, measured.neighbors, measured.ns_total, measured.ns_best,
                    measured.bytes_timed, measured.bytes_setup, measured.bytes_scheduled, measured.bytes_reorder,
-                   measured.bytes_after, measured.bytes_stirred, measured.builds_stirred, measured.bytes_after_stirred);
+                   measured.bytes_after, measured.bytes_insert, measured.bytes_stirred, measured.builds_stirred,
+                   measured.bytes_after_stirred);
             if (round == 0 || measured.ns_best < r[k].ns_best) r[k] = measured;
         }
     tile_release(&t);
@@ -468,12 +492,14 @@ int main(void) {
            slowest / fastest);
     const result *largest = &r[runs - 1];
     printf("bytes per particle at %zu particles: %.0f over the timed steps, %.0f with setup, %.0f at the "
-           "reordering of step %d, %.0f at a step after a setup, %.0f after it, %.0f stirred and %.0f after "
+           "reordering of step %d, %.0f at a step after a setup, %.0f after it, %.0f at an insertion, %.0f "
+           "stirred and %.0f after "
            "(target <= 300 at 1M; RSS %.1f MiB before the system, peak %.1f MiB)\n",
            largest->n, largest->bytes_timed, largest->bytes_setup, largest->bytes_scheduled, SCHEDULED_REORDERING,
-           largest->bytes_reorder, largest->bytes_after, largest->bytes_stirred, largest->bytes_after_stirred,
+           largest->bytes_reorder, largest->bytes_after, largest->bytes_insert, largest->bytes_stirred,
+           largest->bytes_after_stirred,
            largest->baseline / 1048576.0,
-           fmax(fmax(fmax(fmax(largest->peak_timed, largest->peak_setup), largest->peak_scheduled),
-                     largest->peak_reorder), largest->peak_stirred) / 1048576.0);
+           fmax(fmax(fmax(fmax(fmax(largest->peak_timed, largest->peak_setup), largest->peak_scheduled),
+                          largest->peak_reorder), largest->peak_insert), largest->peak_stirred) / 1048576.0);
     return 0;
 }

@@ -37,7 +37,7 @@
 /** @brief Minor version: new functionality, ABI compatible. */
 #define GRAN_VERSION_MINOR 3
 /** @brief Patch version: fixes only. */
-#define GRAN_VERSION_PATCH 12
+#define GRAN_VERSION_PATCH 13
 /** @brief The version as one number, MAJOR*10000 + MINOR*100 + PATCH. */
 #define GRAN_VERSION_NUMBER \
     (GRAN_VERSION_MAJOR * 10000 + GRAN_VERSION_MINOR * 100 + GRAN_VERSION_PATCH)

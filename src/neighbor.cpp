@@ -153,7 +153,7 @@ struct Bins {
 
 // The particles' positions in the order of the bins, written into storage (3 values
 // per particle) that the caller lends (see SearchBins).
-SearchBins bin_values(const Particles &p, const Bins &bins, std::vector<double> &storage) {
+SearchBins bin_values(const Particles &p, const Bins &bins, BulkVector<double> &storage) {
     const size_t n = bins.particles.size();
     storage.resize(3 * n);
     double *x = storage.data(), *y = x + n, *z = y + n;
@@ -381,12 +381,13 @@ void NeighborList::release(const Particles &p) {
     std::vector<HistoryPool>().swap(pools_);
 }
 
-void NeighborList::reorder(Particles &p, const BulkVector<uint32_t> &order, Particles::Forces forces) {
+void NeighborList::reorder(Particles &p, const BulkVector<uint32_t> &order, Particles::Forces forces,
+                           size_t kept) {
     const size_t n = p.size();
     // Without history in the list (none kept, or set aside by ids since the last build),
-    // or with rows for fewer particles (its blocks, and so its pools, would change), the
-    // history goes by ids.
-    if (slot_.empty() || rows() != n || !carried_.empty()) {
+    // the history goes by ids. Rows for fewer particles than p has are those of the first
+    // ones: the rest were added since, and have no pairs yet.
+    if (slot_.empty() || rows() > n || !carried_.empty()) {
         release(p);
         p.permute(order, forces);
         return;
@@ -394,40 +395,52 @@ void NeighborList::reorder(Particles &p, const BulkVector<uint32_t> &order, Part
     // The list of touching pairs is written into the spare arrays, and the old arrays
     // become the spares, for the build to write the new list into: no third copy.
     BulkVector<uint32_t> &start = spare_start_, &entry = spare_entry_, &slot = spare_slot_;
-    const RowBlocks blocks(n);
+    // (the blocks of the rows as they are, and as they will be: with particles added or
+    // removed, a block's rows change, though its pool stays where it is)
+    const RowBlocks was(rows()), blocks(kept);
     BulkVector<uint32_t> renamed(n); // new index of each old one
     for (size_t k = 0; k < n; ++k) renamed[order[k]] = static_cast<uint32_t>(k);
     // A pair with history goes to the row of its lower new index, and so perhaps to
-    // another block's pool.
-    const auto each_carried = [&](auto &&visit) {
-        for (size_t i = 0; i < n; ++i)
-            for (size_t e = row_start_[i]; e < row_start_[i + 1]; ++e)
-                if (carries_history(i, e)) visit(i, e, renamed[i], renamed[partner(entry_[e])]);
+    // another block's pool; a pair with a particle that goes is dropped.
+    const auto carried = [&](size_t i, size_t e) {
+        return renamed[i] < kept && renamed[partner(entry_[e])] < kept && carries_history(i, e);
     };
-    fit(start, n + 1);
+    const auto each_carried = [&](auto &&visit) {
+        for (size_t i = 0; i < rows(); ++i)
+            for (size_t e = row_start_[i]; e < row_start_[i + 1]; ++e)
+                if (carried(i, e)) visit(i, e, renamed[i], renamed[partner(entry_[e])]);
+    };
+    fit(start, kept + 1);
     std::fill(start.begin(), start.end(), 0);
     std::vector<size_t> incoming(blocks.count(), 0);
     each_carried([&](size_t i, size_t, uint32_t a, uint32_t b) {
         const size_t lo = std::min(a, b);
         ++start[lo + 1];
-        if (blocks.of(lo) != blocks.of(i)) ++incoming[blocks.of(lo)];
+        if (blocks.of(lo) != was.of(i)) ++incoming[blocks.of(lo)];
     });
-    for (size_t i = 0; i < n; ++i) start[i + 1] += start[i];
-    fit(entry, start[n]);
-    fit(slot, start[n]);
-    for (size_t b = 0; b < pools_.size(); ++b) { // room for the pairs coming in, beyond its free slots
-        const size_t free = pools_[b].free_slots();
-        if (incoming[b] > free) pools_[b].reserve(pools_[b].slots() + incoming[b] - free);
-    }
+    for (size_t i = 0; i < kept; ++i) start[i + 1] += start[i];
+    fit(entry, start[kept]);
+    fit(slot, start[kept]);
     Particles::PermuteScratch scratch = p.permute_scratch();
+    const size_t had = pools_.size();
+    pools_.resize(std::max(had, blocks.count()));
+    try {
+        for (size_t b = 0; b < blocks.count(); ++b) { // room for the pairs coming in, beyond its free slots
+            const size_t free = pools_[b].free_slots();
+            if (incoming[b] > free) pools_[b].reserve(pools_[b].slots() + incoming[b] - free);
+        }
+    } catch (...) {
+        pools_.resize(had);
+        throw;
+    }
 
     // nothing below can fail
-    // (slots of zero history, which a build would not carry either, are handed back first,
-    // while every slot still holds its own values)
-    for (size_t i = 0; i < n; ++i)
+    // (slots of zero history, which a build would not carry either, and of pairs dropped,
+    // are handed back first, while every slot still holds its own values)
+    for (size_t i = 0; i < rows(); ++i)
         for (size_t e = row_start_[i]; e < row_start_[i + 1]; ++e)
-            if (slot_[e] != kNoHistory && !carries_history(i, e)) {
-                pools_[blocks.of(i)].give(slot_[e]);
+            if (slot_[e] != kNoHistory && !carried(i, e)) {
+                pools_[was.of(i)].give(slot_[e]);
                 slot_[e] = kNoHistory;
             }
     each_carried([&](size_t i, size_t e, uint32_t a, uint32_t b) {
@@ -435,7 +448,7 @@ void NeighborList::reorder(Particles &p, const BulkVector<uint32_t> &order, Part
         // history goes with del = x_row - x_partner: the other way round, it changes
         // sign, and the image shift turns round
         const double sign = a < b ? 1.0 : -1.0;
-        HistoryPool &from = pools_[blocks.of(i)], &to = pools_[blocks.of(lo)];
+        HistoryPool &from = pools_[was.of(i)], &to = pools_[blocks.of(lo)];
         uint32_t s = slot_[e];
         if (&from != &to) { // (the pool has room: taking cannot allocate)
             const uint32_t moved = to.take();
@@ -450,9 +463,11 @@ void NeighborList::reorder(Particles &p, const BulkVector<uint32_t> &order, Part
         entry[at] = hi | code << 27;
         slot[at] = s;
     });
-    for (size_t i = n; i > 0; --i) start[i] = start[i - 1]; // each row's end back to its start
+    // (the pools past the last block now hold free slots alone)
+    pools_.resize(blocks.count());
+    for (size_t i = kept; i > 0; --i) start[i] = start[i - 1]; // each row's end back to its start
     start[0] = 0;
-    for (size_t i = 0; i < n; ++i) // as a build leaves rows
+    for (size_t i = 0; i < kept; ++i) // as a build leaves rows
         sort_by_partner<true>(entry.data() + start[i], slot.data() + start[i], start[i + 1] - start[i]);
     p.permute(order, scratch, forces);
     swap_spares();
@@ -538,7 +553,7 @@ void NeighborList::build(const Particles &p, const Box &box, double skin, bool k
     // build that fails leaves none (the call that failed sets up again anyway), so that
     // a list never holds positions other than those it was built at, whole or condensed.
     struct Held {
-        std::vector<double> &x;
+        BulkVector<double> &x;
         bool written = false;
         ~Held() {
             if (!written) x.clear();

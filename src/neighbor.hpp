@@ -132,8 +132,8 @@ public:
     static constexpr uint32_t kNoShift = 13; // the shift code of (0, 0, 0)
 
     // Set the history of touching pairs aside, keyed by particle ids, and empty the
-    // list (its storage is kept for the next build). Call before removing particles;
-    // build() calls it too when it cannot merge.
+    // list (its storage is kept for the next build). build() and reorder() call it when
+    // the list holds no history in place.
     void release(const Particles &p);
 
     // Reorder the particles (new index k holds what index order[k] held) and the list's
@@ -141,8 +141,11 @@ public:
     // order and to be rebuilt, which the next build merges with what it finds. All or
     // nothing; with the order, it holds about 13 bytes per particle and 8 per contact
     // more meanwhile, where setting history aside by ids would hold 40 per contact.
-    // Forces and torques move with the rest, unless they are spent.
-    void reorder(Particles &p, const BulkVector<uint32_t> &order, Particles::Forces forces);
+    // Forces and torques move with the rest, unless they are spent. Particles added since
+    // the last build (past its rows) have no pairs to carry. The list keeps rows for the
+    // first kept of the new order alone, and drops the pairs of the rest, for the caller
+    // to remove.
+    void reorder(Particles &p, const BulkVector<uint32_t> &order, Particles::Forces forces, size_t kept);
 
     // Rebuild from the current (already wrapped) positions, in a box that passed
     // check_box(). Frozen-frozen pairs are left out, as with LAMMPS's neigh_modify
@@ -163,13 +166,13 @@ public:
     // Right after a build, the held positions are p's current ones: their storage, for the
     // caller to use meanwhile (empty if the list holds none); return_held() writes them
     // again.
-    std::vector<double> lend_held(const Particles &p) {
-        std::vector<double> storage;
+    BulkVector<double> lend_held(const Particles &p) {
+        BulkVector<double> storage;
         if (held_positions(p)) storage.swap(xhold_);
         return storage;
     }
     // Never allocates: the lent storage has room for them.
-    void return_held(const Particles &p, std::vector<double> &storage) noexcept {
+    void return_held(const Particles &p, BulkVector<double> &storage) noexcept {
         storage.assign(p.x.begin(), p.x.end());
         xhold_.swap(storage);
     }
@@ -293,7 +296,7 @@ private:
     BulkVector<uint32_t> slot_;     // 1 per entry, or empty when no history is kept
     std::vector<HistoryPool> pools_; // 1 per row block, when history is kept
     bool malformed_history_ = false; // a checkpoint's history did not fit its list
-    std::vector<double> xhold_;    // positions at the last build
+    BulkVector<double> xhold_;   // positions at the last build
     BulkVector<CarriedHistory> carried_;
     // Storage for the next build, kept mapped (see build()), and for the list of the
     // touching pairs that reorder() and condense() write; the contents do not matter.

@@ -83,6 +83,7 @@ struct Particles {
         std::vector<double> shear(3 * (walls + 1) * size(), 0.0);
         for (size_t i = 0; i < size(); ++i)
             std::copy_n(wall_shear.data() + 3 * walls * i, 3 * walls, shear.data() + 3 * (walls + 1) * i);
+        release_pages(wall_shear.data(), wall_shear.capacity() * sizeof(double));
         wall_shear.swap(shear);
         ++walls;
     }
@@ -148,7 +149,7 @@ struct Particles {
 
 private:
     template <class T> static void grow(std::vector<T> &a, size_t n, T fill = T()) {
-        a.reserve(n);
+        reserve_releasing(a, n);
         a.resize(n, fill);
     }
     template <class T, class Order>

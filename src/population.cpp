@@ -186,7 +186,7 @@ void System::remove(const std::vector<size_t> &indices) {
     const size_t n = p_.size();
     std::vector<unsigned char> gone(n, 0);
     for (size_t i : indices) gone[i] = 1;
-    std::vector<uint32_t> order;
+    BulkVector<uint32_t> order;
     order.reserve(n);
     for (size_t i = 0; i < n; ++i)
         if (!gone[i]) order.push_back(static_cast<uint32_t>(i));
@@ -196,10 +196,9 @@ void System::remove(const std::vector<size_t> &indices) {
     std::vector<int64_t> removed_ids;
     removed_ids.reserve(n - kept);
     for (size_t k = kept; k < n; ++k) removed_ids.push_back(p_.id[order[k]]);
-    // history set aside by id, so the survivors keep theirs whatever their new places;
-    // the removed ones' goes when the list is built again
-    neighbors_.release(p_);
-    p_.permute(order, Particles::Forces::moved);
+    // the survivors' history goes with them (by ids, if the list holds none in place),
+    // the removed ones' with them, or when the list is built again
+    neighbors_.reorder(p_, order, Particles::Forces::moved, kept);
     p_.resize(kept);
     for (int64_t id : removed_ids) p_.slot[static_cast<size_t>(id)] = Particles::kNoSlot;
     pending_history_.erase(std::remove_if(pending_history_.begin(), pending_history_.end(),

@@ -36,6 +36,17 @@ template <class Vs> void release_pages_together(Vs &vectors) noexcept {
     if (bytes >= kReleasedAtLeast)
         for (auto &v : vectors) release_pages(v.data(), v.capacity() * sizeof(*v.data()), 0);
 }
+// Give a std::vector room for exactly n elements, handing the pages of the block it
+// leaves back (as release_pages()), which std::vector would free with its pages resident.
+// Strong guarantee: should taking the new block fail, v is as it was.
+template <class V> void reserve_releasing(V &v, size_t n) {
+    if (n <= v.capacity()) return;
+    V larger;
+    larger.reserve(n);
+    larger.assign(v.begin(), v.end());
+    release_pages(v.data(), v.capacity() * sizeof(*v.data()));
+    v.swap(larger);
+}
 // Hand back the whole pages in [from, from + bytes) of a block still in use (they fault in
 // afresh, as zeros), where the platform allows it (not with arm64's memory tagging on).
 void release_range(void *from, size_t bytes) noexcept;

@@ -142,7 +142,7 @@ void System::add_particles(size_t n, const double *x, const double *v, const dou
         p_.resize(old_n + n);
         if (first_lammps_ids) p_.external_id.assign(old_n + n, -1);
         if (first_types) p_.type.assign(old_n + n, 0);
-        p_.slot.reserve(p_.slot.size() + n);
+        reserve_releasing(p_.slot, p_.slot.size() + n);
     } catch (...) {
         p_.resize(old_n); // shrinking never allocates: back to the old state
         if (first_lammps_ids) std::vector<int64_t>().swap(p_.external_id);
@@ -272,7 +272,7 @@ void System::rebuild_neighbors(bool reorder, Particles::Forces forces) {
         largest[t] = std::max(largest[t], piece);
     });
     if (reorder) // particles in cell order, for locality in the search and the force loop
-        neighbors_.reorder(p_, NeighborList::cell_order(p_, box_), forces);
+        neighbors_.reorder(p_, NeighborList::cell_order(p_, box_), forces, p_.size());
     neighbors_.build(p_, box_, skin_, law_.has_history(), threads_);
     drift_bound_ = 0.0;
     moved_bound_ = Displacements::none();
@@ -426,12 +426,12 @@ VelocityVerlet::Next System::setup(bool rebuild) {
     struct HeldLent {
         NeighborList &list;
         const Particles &p;
-        std::vector<double> storage;
+        BulkVector<double> storage;
         const bool lent = !storage.empty();
         ~HeldLent() {
             if (lent) list.return_held(p, storage);
         }
-    } held{neighbors_, p_, rebuild ? neighbors_.lend_held(p_) : std::vector<double>()};
+    } held{neighbors_, p_, rebuild ? neighbors_.lend_held(p_) : BulkVector<double>()};
     BulkVector<double> &force = setup_copies_.force, &torque = setup_copies_.torque,
                        &wall_shear = setup_copies_.wall_shear;
     const auto with_force_copy = [&](auto &&use) { held.lent ? use(held.storage) : use(force); };

@@ -554,6 +554,159 @@ static void test_reordering_keeps_history(void **state) {
     gran_destroy(touched);
 }
 
+/* A pressed periodic lattice of GRID_X x GRID_Y x GRID_Z spheres, sticking as the one
+ * above: over 16,384 particles, so that the pair loop's row blocks (32 of them) change
+ * their size whenever particles come or go. */
+enum { GRID_X = 32, GRID_Y = 32, GRID_Z = 17, GRID_N = GRID_X * GRID_Y * GRID_Z };
+static const double grid_side[3] = {GRID_X * lattice_spacing, GRID_Y * lattice_spacing, GRID_Z * lattice_spacing};
+static const double grid_drift[3] = {4.0, 1.5, 0.5};
+static gran_system *sticking_box(void) {
+    static const double lo[3] = {0, 0, 0};
+    static const int periodic[3] = {1, 1, 1};
+    return make_system(lo, grid_side, periodic, 1e-4, GRAN_HOOKE_HISTORY, 2e5, 0.0, 10.0, 0);
+}
+
+/* The lattice's id of cell c, wrapped. */
+static int64_t grid_id(const int c[3]) {
+    const int n[3] = {GRID_X, GRID_Y, GRID_Z};
+    int64_t id = 0;
+    for (int a = 2; a >= 0; --a) id = id * n[a] + (c[a] % n[a] + n[a]) % n[a];
+    return id;
+}
+
+/* For each pair of face neighbors of the lattice (the pairs that touch), call
+ * visit(lo, hi, with) with their ids. */
+static void each_face_pair(void (*visit)(int64_t, int64_t, void *), void *with) {
+    for (int64_t id = 0; id < GRID_N; ++id) {
+        const int c[3] = {(int)(id % GRID_X), (int)(id / GRID_X % GRID_Y), (int)(id / (GRID_X * GRID_Y))};
+        for (int a = 0; a < 3; ++a) {
+            int d[3] = {c[0], c[1], c[2]};
+            ++d[a];
+            const int64_t other = grid_id(d);
+            visit(id < other ? id : other, id < other ? other : id, with);
+        }
+    }
+}
+
+/* Copying the lattice's histories from one system to another, whose ids are renamed[id]
+ * (-1: not there). */
+typedef struct {
+    const gran_system *from;
+    gran_system *to;
+    const int64_t *renamed;
+    size_t copied;
+} history_copy;
+static void copy_pair_history(int64_t lo, int64_t hi, void *with) {
+    history_copy *c = with;
+    if (c->renamed[lo] < 0 || c->renamed[hi] < 0) return;
+    double s[3];
+    assert_ok(gran_get_contact_history(c->from, lo, hi, s), c->from);
+    if (s[0] == 0.0 && s[1] == 0.0 && s[2] == 0.0) return;
+    assert_ok(gran_set_contact_history(c->to, c->renamed[lo], c->renamed[hi], s), c->to);
+    ++c->copied;
+}
+
+/* Particles added to the lattice mid-run (smaller ones, in the holes between its spheres,
+ * touching none) or taken out of it: the other contacts keep their history where it lies,
+ * moved between row blocks of a new size as storage changes. What stays is exactly a
+ * fresh system built from the particles' state and the histories (set with
+ * gran_set_contact_history, by ids): the two then step bit for bit alike. Without its
+ * history (not set in the fresh system), the lattice steps differently. */
+static void lattice_changes_mid_run(int adding) {
+    gran_system *sys = sticking_box();
+    static const size_t cells[3] = {GRID_X, GRID_Y, GRID_Z};
+    const lattice_fill fill = {.spacing = lattice_spacing, .jitter = 0.02, .drift = {4.0, 1.5, 0.5}, .spread = 0.2,
+                               .radius = 0.5, .radius_spread = 0.01, .uniform = uniform, .seed = 7};
+    add_lattice(sys, cells, &fill);
+    assert_ok(gran_step(sys, test_quick() ? 20 : 100), sys);
+
+    /* the holes of every 17th cell, with the lattice's drift; or every 13th sphere out */
+    enum { ADD_EVERY = 17, REMOVE_EVERY = 13 };
+    const size_t added = adding ? (GRID_N + ADD_EVERY - 1) / ADD_EVERY : 0;
+    double *hx = calloc(3 * added + 1, sizeof *hx), *hv = calloc(3 * added + 1, sizeof *hv);
+    double *hr = calloc(added + 1, sizeof *hr), *hrho = calloc(added + 1, sizeof *hrho);
+    int64_t *gone = calloc(GRID_N, sizeof *gone), *renamed = calloc(GRID_N, sizeof *renamed);
+    assert_true(hx && hv && hr && hrho && gone && renamed);
+    for (size_t k = 0; k < added; ++k) {
+        const int64_t id = (int64_t)(k * ADD_EVERY);
+        const int c[3] = {(int)(id % GRID_X), (int)(id / GRID_X % GRID_Y), (int)(id / (GRID_X * GRID_Y))};
+        for (int a = 0; a < 3; ++a) {
+            hx[3 * k + a] = lattice_spacing * (1.0 + c[a]);
+            hv[3 * k + a] = grid_drift[a];
+        }
+        hr[k] = 0.2;
+        hrho[k] = 1.0;
+    }
+    size_t removed = 0;
+    for (int64_t id = 0; id < GRID_N; ++id) {
+        const int out = !adding && id % REMOVE_EVERY == 5;
+        renamed[id] = out ? -1 : id - (int64_t)removed;
+        if (out) gone[removed++] = id;
+    }
+    if (adding) assert_ok(gran_add_particles(sys, added, hx, hv, NULL, hr, hrho, NULL), sys);
+    else assert_ok(gran_remove_particles(sys, removed, gone), sys);
+
+    /* the fresh systems: the same particles in the same order, one with the histories */
+    gran_system *fresh = sticking_box(), *forgetful = sticking_box();
+    snapshot now = take_snapshot(sys);
+    const size_t lattice_left = GRID_N - removed;
+    double *rho = calloc(now.n, sizeof *rho);
+    assert_non_null(rho);
+    for (size_t k = 0; k < now.n; ++k) rho[k] = 1.0;
+    for (gran_system **t = (gran_system *[]){fresh, forgetful, NULL}; *t; ++t) {
+        assert_ok(gran_add_particles(*t, lattice_left, now.x, now.v, now.omega, now.r, rho, NULL), *t);
+        if (adding)
+            assert_ok(gran_add_particles(*t, added, now.x + 3 * GRID_N, now.v + 3 * GRID_N, now.omega + 3 * GRID_N,
+                                         now.r + GRID_N, rho, NULL),
+                      *t);
+    }
+    history_copy copy = {sys, fresh, renamed, 0};
+    each_face_pair(copy_pair_history, &copy);
+    print_message("%s %zu particles: %zu contacts with history\n", adding ? "added" : "removed",
+                  adding ? added : removed, copy.copied);
+    assert_true(copy.copied > lattice_left);
+
+    const int64_t steps = 20;
+    assert_ok(gran_step(sys, steps), sys);
+    assert_ok(gran_step(fresh, steps), fresh);
+    assert_ok(gran_step(forgetful, steps), forgetful);
+    snapshot a = take_snapshot(sys), b = take_snapshot(fresh), c = take_snapshot(forgetful);
+    const size_t bytes = 3 * now.n * sizeof(double);
+    assert_int_equal(a.n, b.n);
+    assert_memory_equal(a.x, b.x, bytes);
+    assert_memory_equal(a.v, b.v, bytes);
+    assert_memory_equal(a.omega, b.omega, bytes);
+    assert_memory_equal(a.f, b.f, bytes);
+    assert_memory_equal(a.t, b.t, bytes);
+    const double forgot = max_rel_diff(c.omega, b.omega, 3 * now.n);
+    print_message("without the history, spins differ by %.3g (relative)\n", forgot);
+    assert_true(forgot > 1e-3);
+    free_snapshot(&now);
+    free_snapshot(&a);
+    free_snapshot(&b);
+    free_snapshot(&c);
+    free(hx);
+    free(hv);
+    free(hr);
+    free(hrho);
+    free(gone);
+    free(renamed);
+    free(rho);
+    gran_destroy(sys);
+    gran_destroy(fresh);
+    gran_destroy(forgetful);
+}
+
+static void test_added_particles_leave_history_in_place(void **state) {
+    (void)state;
+    lattice_changes_mid_run(1);
+}
+
+static void test_removed_particles_leave_history_in_place(void **state) {
+    (void)state;
+    lattice_changes_mid_run(0);
+}
+
 /* ---- the rebuild rule ------------------------------------------------------------------ */
 
 /* Touching pairs counted by brute force over all pairs, with minimum images in a fully
@@ -662,6 +815,8 @@ int main(void) {
         cmocka_unit_test(test_setup_does_not_advance_history),
         cmocka_unit_test(test_resetup_keeps_history),
         cmocka_unit_test(test_reordering_keeps_history),
+        cmocka_unit_test(test_added_particles_leave_history_in_place),
+        cmocka_unit_test(test_removed_particles_leave_history_in_place),
         cmocka_unit_test(test_drift_does_not_rebuild),
         cmocka_unit_test(test_crossing_streams_miss_no_contact),
     };

@@ -77,16 +77,46 @@ static gran_system *pressed_lattice(void) {
     add_lattice(sys, cells, &fill);
     return sys;
 }
+
+/* Smaller spheres, touching none, into the holes of every 97th cell of the lattice from
+ * first on, each growing every per-particle array by copying it. */
+static void add_to_holes(gran_system *sys, size_t first) {
+    enum { EVERY = 97, ADDED = N / EVERY - 1 };
+    double *x = calloc(3 * ADDED, sizeof *x), *r = calloc(ADDED, sizeof *r), *rho = calloc(ADDED, sizeof *rho);
+    assert_true(x && r && rho);
+    for (size_t k = 0; k < ADDED; ++k) {
+        const size_t i = first + k * EVERY, cell[3] = {i % NX, i / NX % NY, i / (NX * NY)};
+        for (int a = 0; a < 3; ++a) x[3 * k + a] = 0.98 * (1.0 + (double)cell[a]);
+        r[k] = 0.2;
+        rho[k] = 1.0;
+    }
+    assert_ok(gran_add_particles(sys, ADDED, x, NULL, NULL, r, rho, NULL), sys);
+    free(x);
+    free(r);
+    free(rho);
+}
+
+/* Every 101st sphere of the lattice out. */
+static void remove_some(gran_system *sys) {
+    enum { EVERY = 101, REMOVED = (N + EVERY - 1) / EVERY };
+    int64_t *ids = calloc(REMOVED, sizeof *ids);
+    assert_non_null(ids);
+    for (size_t k = 0; k < REMOVED; ++k) ids[k] = (int64_t)(k * EVERY);
+    assert_ok(gran_remove_particles(sys, REMOVED, ids), sys);
+    free(ids);
+}
 #endif
 
-/* Four setups in turn (a setter, then a step), each reordering the particles with the
+/* Eight setups in turn (a change, then a step), each reordering the particles with the
  * history of about three contacts a particle: the process then holds resident at most
  * 8 bytes per particle more than its allocations use. (The figure reads below zero,
- * since mapped blocks count whole though not all their pages are touched.) Every other
- * setup lowers the friction so that its evaluation rescales the history of a fifth to a third
- * of the contacts and saves it to put back, in a list per block of the pair loop, each
- * under a MiB: the setups leave at most 4 bytes per particle more resident beyond what
- * is in use than the first steps did (12.5 when the lists stayed in the heap). */
+ * since mapped blocks count whole though not all their pages are touched.) Four change
+ * the friction, two of them lowering it so that their evaluation rescales the history
+ * of a fifth to a third of the contacts and saves it to put back, in a list per block of
+ * the pair loop, each under a MiB; three add particles, and one removes some. The
+ * setups leave at most 4 bytes per particle more resident beyond what is in use than
+ * the first steps did (12.5 when the lists stayed in the heap; 29.7 when the arrays
+ * that grew for added particles left their old blocks there, resident). */
 static void test_setups_give_memory_back(void **state) {
     (void)state;
 #if defined(HAVE_MALLINFO2)
@@ -104,8 +134,10 @@ static void test_setups_give_memory_back(void **state) {
     const double stepped = resident_unused();
     assert_true(gran_contact_count(sys) > 2 * (size_t)N);
     assert_true(gran_neighbor_count(sys) > 2 * gran_contact_count(sys));
-    for (int k = 0; k < 4; ++k) {
-        assert_ok(gran_set_pair_style(sys, GRAN_HOOKE_HISTORY, 2e5, 50.0, k % 2 ? 0.5 : 0.1, 1), sys);
+    for (int k = 0; k < 8; ++k) {
+        if (k % 2 == 0) assert_ok(gran_set_pair_style(sys, GRAN_HOOKE_HISTORY, 2e5, 50.0, k % 4 ? 0.5 : 0.1, 1), sys);
+        else if (k < 7) add_to_holes(sys, (size_t)k);
+        else remove_some(sys);
         assert_ok(gran_step(sys, 1), sys);
     }
     const double unused = resident_unused(), held = (unused - before) / N, added = (unused - stepped) / N;

@@ -35,7 +35,7 @@ module gran
     ! ---- public constants ----------------------------------------------------------
     integer(c_int), parameter, public :: GRAN_VERSION_MAJOR = 0
     integer(c_int), parameter, public :: GRAN_VERSION_MINOR = 3
-    integer(c_int), parameter, public :: GRAN_VERSION_PATCH = 12
+    integer(c_int), parameter, public :: GRAN_VERSION_PATCH = 13
     !> The C macro GRAN_VERSION_NUMBER, renamed: Fortran names are case-insensitive and
     !> gran_version_number() is the function giving the linked library's number.
     integer(c_int), parameter, public :: GRAN_BINDING_VERSION_NUMBER = &

@@ -45,7 +45,7 @@ __all__ = [
     "library_version_number", "library_path", "HAVE_NUMPY", "__version__",
 ]
 
-__version__ = "0.3.12"
+__version__ = "0.3.13"
 
 _L = _lib.lib
 #: Path (or loader name) of the libgran actually loaded.
