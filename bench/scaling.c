@@ -304,8 +304,9 @@ static void stir(gran_system *sys, const tile *t, double vmax) {
  * reordering puts storage in cell order with all contacts' history to carry, which the
  * timed steps do not reach; and over one step after a setup (the first step after any
  * change of state reorders too, and copies forces); then the RSS once that step has
- * returned; over an insertion and the step after it (the arrays grow, and the history
- * of the bed goes with the reordering); over the stirred steps, which rebuild, and the RSS after them. glibc keeps
+ * returned; over the stirred steps, which rebuild, and the RSS after them; over an
+ * insertion and the step after it (the arrays grow, and the bed's history goes with the
+ * reordering). glibc keeps
  * small freed blocks resident (the library hands the pages of its
  * large ones back), so the timed figure falls below the setup's only where the setup's
  * transient blocks were large. */
@@ -350,10 +351,6 @@ static void measure(const void *arg, void *out) {
     r->peak_reorder = proc_status_bytes("VmHWM:");
     r->bytes_after = (proc_status_bytes("VmRSS:") - r->baseline) / n;
 
-    reset_peak_rss();
-    insert_above(sys, jb->t);
-    r->peak_insert = proc_status_bytes("VmHWM:");
-    r->bytes_insert = (r->peak_insert - r->baseline) / n;
 
     stir(sys, jb->t, 20.0);
     reset_peak_rss();
@@ -365,6 +362,11 @@ static void measure(const void *arg, void *out) {
     r->builds_stirred = (double)(stirred.neighbor_builds - before.neighbor_builds);
     r->bytes_stirred = (r->peak_stirred - r->baseline) / n;
     r->bytes_after_stirred = (proc_status_bytes("VmRSS:") - r->baseline) / n;
+
+    reset_peak_rss();
+    insert_above(sys, jb->t);
+    r->peak_insert = proc_status_bytes("VmHWM:");
+    r->bytes_insert = (r->peak_insert - r->baseline) / n;
     r->ns_total = 1e9 * elapsed / (n * jb->c.timed_steps);
     r->ns_best = 1e9 * best / (n * BLOCK_STEPS);
     r->bytes_timed = (r->peak_timed - r->baseline) / n;
@@ -456,13 +458,13 @@ int main(void) {
            "timed steps, from gran_create on (with setup),\n  over the steps on to step %d "
            "(to %d: its scheduled reordering), and over a step after a setup (setup step);\n"
            "  after: the RSS once that step has returned, less the RSS before gran_create;\n"
-           "  insert: over an insertion of %d spheres above the bed and the step after it;\n"
            "  stirred: over %d steps once free particles move at up to 20 d/t per axis (the setup's "
-           "step excepted), with the builds they took;\n  held: the RSS after them, less the RSS before gran_create\n",
-           SCHEDULED_REORDERING, SCHEDULED_REORDERING, INSERTED, STIRRED_STEPS);
-    printf("%9s %5s %5s %9s %10s %7s %9s %7s %7s %10s %7s %10s %6s %6s %7s %6s %6s\n", "particles", "tiles", "steps", "KE/p",
+           "step excepted), with the builds they took;\n  held: the RSS after them, less the RSS before gran_create;\n"
+           "  insert: then over an insertion of %d spheres above the bed and the step after it\n",
+           SCHEDULED_REORDERING, SCHEDULED_REORDERING, STIRRED_STEPS, INSERTED);
+    printf("%9s %5s %5s %9s %10s %7s %9s %7s %7s %10s %7s %10s %6s %7s %6s %6s %6s\n", "particles", "tiles", "steps", "KE/p",
            "contacts/p", "neigh/p", "ns/p-step", "fastest", "bytes/p", "with setup", "to 1000", "setup step",
-           "after", "insert", "stirred", "builds", "held");
+           "after", "stirred", "builds", "held", "insert");
     /* The cases run in turn, twice over, and each keeps its faster round: load on a shared
        machine comes and goes over minutes, and would otherwise weigh on whichever size
        happened to run then. */
@@ -473,12 +475,12 @@ int main(void) {
             const job jb = {&t, CASES[k]};
             result measured;
             in_child(measure, &jb, &measured, sizeof measured);
-            printf("%9zu %2dx%-2d %5d %9.2g %10.3f %7.3f %9.1f %7.1f %7.0f %10.0f %7.0f %10.0f %6.0f %6.0f %7.0f %6.0f %6.0f\n",
+            printf("%9zu %2dx%-2d %5d %9.2g %10.3f %7.3f %9.1f %7.1f %7.0f %10.0f %7.0f %10.0f %6.0f %7.0f %6.0f %6.0f %6.0f\n",
                    measured.n, CASES[k].tiles_x, CASES[k].tiles_y, CASES[k].timed_steps, measured.ke,
                    measured.contacts, measured.neighbors, measured.ns_total, measured.ns_best,
                    measured.bytes_timed, measured.bytes_setup, measured.bytes_scheduled, measured.bytes_reorder,
-                   measured.bytes_after, measured.bytes_insert, measured.bytes_stirred, measured.builds_stirred,
-                   measured.bytes_after_stirred);
+                   measured.bytes_after, measured.bytes_stirred, measured.builds_stirred, measured.bytes_after_stirred,
+                   measured.bytes_insert);
             if (round == 0 || measured.ns_best < r[k].ns_best) r[k] = measured;
         }
     tile_release(&t);

@@ -567,7 +567,9 @@ GRAN_API size_t gran_contact_count(const gran_system *sys);
 /**
  * @brief Number of particle pairs in the neighbor list (closer than Ri + Rj + skin at the
  *        last rebuild, frozen pairs excluded): the half-list size LAMMPS reports as
- *        "Total # of neighbors". Useful for tuning the skin.
+ *        "Total # of neighbors". Useful for tuning the skin. From gran_remove_particles()
+ *        to the next step, which rebuilds the list, it counts only the pairs that hold
+ *        contact history.
  * @param[in] sys The system; NULL gives 0.
  * @return The number of listed pairs.
  */

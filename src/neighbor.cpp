@@ -356,9 +356,8 @@ bool NeighborList::carries_history(size_t i, size_t e) const {
 
 void NeighborList::release(const Particles &p) {
     // Touching pairs have nonzero history; key it by the pair's ids, lower id first,
-    // with the sign that goes with that orientation. (Should this run out of memory
-    // halfway, the list stays and is set aside again next time: a pair carried twice
-    // carries the same values.) Room for exactly those: growing by doubling held up to
+    // with the sign that goes with that orientation. Room for exactly those is taken
+    // first, so that nothing changes should it fail: growing by doubling held up to
     // twice as much, and both buffers while it grew.
     size_t carried = 0;
     for (size_t i = 0; i < rows() && !slot_.empty(); ++i)
@@ -388,8 +387,9 @@ void NeighborList::reorder(Particles &p, const BulkVector<uint32_t> &order, Part
     // the history goes by ids. Rows for fewer particles than p has are those of the first
     // ones: the rest were added since, and have no pairs yet.
     if (slot_.empty() || rows() > n || !carried_.empty()) {
+        Particles::PermuteScratch scratch = p.permute_scratch(); // (before anything changes)
         release(p);
-        p.permute(order, forces);
+        p.permute(order, scratch, forces);
         return;
     }
     // The list of touching pairs is written into the spare arrays, and the old arrays

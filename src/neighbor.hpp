@@ -5,8 +5,9 @@
 // Ri + Rj + skin. Each entry packs j with the periodic image shift of j relative
 // to i, so owned particles and their periodic images stay separate concerns.
 // A rebuild carries history over by merging each row with its last version. When
-// particles are reordered, the list first follows them (reorder()); when they are
-// removed, history is set aside keyed by the pair's particle ids, which never change.
+// particles are reordered, added or removed, the list first follows them (reorder());
+// a list without history in place sets it aside keyed by the pair's particle ids, which
+// never change.
 #pragma once
 
 #include <cstddef>

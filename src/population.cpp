@@ -196,8 +196,8 @@ void System::remove(const std::vector<size_t> &indices) {
     std::vector<int64_t> removed_ids;
     removed_ids.reserve(n - kept);
     for (size_t k = kept; k < n; ++k) removed_ids.push_back(p_.id[order[k]]);
-    // the survivors' history goes with them (by ids, if the list holds none in place),
-    // the removed ones' with them, or when the list is built again
+    // the survivors' history goes with them (by ids, if the list holds none in place);
+    // the removed ones' pairs are dropped, or go when the list is built again
     neighbors_.reorder(p_, order, Particles::Forces::moved, kept);
     p_.resize(kept);
     for (int64_t id : removed_ids) p_.slot[static_cast<size_t>(id)] = Particles::kNoSlot;

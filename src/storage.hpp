@@ -40,6 +40,7 @@ template <class Vs> void release_pages_together(Vs &vectors) noexcept {
 // leaves back (as release_pages()), which std::vector would free with its pages resident.
 // Strong guarantee: should taking the new block fail, v is as it was.
 template <class V> void reserve_releasing(V &v, size_t n) {
+    static_assert(std::is_trivially_copyable_v<typename V::value_type>, "the old block's pages are zeros when it is destroyed");
     if (n <= v.capacity()) return;
     V larger;
     larger.reserve(n);

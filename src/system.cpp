@@ -749,7 +749,7 @@ void System::contact_history(size_t i, size_t j, double shear[3]) const {
             return;
         }
     std::fill_n(shear, 3, 0.0);
-    if (neighbors_.carried(std::min(a, b), std::max(a, b), shear)) { // between a removal and a build
+    if (neighbors_.carried(std::min(a, b), std::max(a, b), shear)) { // set aside by a build that failed
         for (int k = 0; k < 3; ++k) shear[k] *= sign;
         return;
     }

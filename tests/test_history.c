@@ -554,82 +554,73 @@ static void test_reordering_keeps_history(void **state) {
     gran_destroy(touched);
 }
 
-/* A pressed periodic lattice of GRID_X x GRID_Y x GRID_Z spheres, sticking as the one
- * above: over 16,384 particles, so that the pair loop's row blocks (32 of them) change
- * their size whenever particles come or go. */
-enum { GRID_X = 32, GRID_Y = 32, GRID_Z = 17, GRID_N = GRID_X * GRID_Y * GRID_Z };
-static const double grid_side[3] = {GRID_X * lattice_spacing, GRID_Y * lattice_spacing, GRID_Z * lattice_spacing};
+/* A pressed periodic lattice sticking as the one above, of n[0] x n[1] x n[2] spheres;
+ * every add_every-th cell gets a smaller sphere in its hole (touching none), or, when
+ * removing, every id of the given residue modulo remove_every goes. */
+typedef struct {
+    int n[3];
+    int add_every, remove_every, removed_residue;
+} grid;
 static const double grid_drift[3] = {4.0, 1.5, 0.5};
-static gran_system *sticking_box(void) {
+static int grid_count(const grid *g) { return g->n[0] * g->n[1] * g->n[2]; }
+static gran_system *sticking_box(const grid *g) {
     static const double lo[3] = {0, 0, 0};
     static const int periodic[3] = {1, 1, 1};
-    return make_system(lo, grid_side, periodic, 1e-4, GRAN_HOOKE_HISTORY, 2e5, 0.0, 10.0, 0);
+    const double hi[3] = {g->n[0] * lattice_spacing, g->n[1] * lattice_spacing, g->n[2] * lattice_spacing};
+    return make_system(lo, hi, periodic, 1e-4, GRAN_HOOKE_HISTORY, 2e5, 0.0, 10.0, 0);
 }
-
+static void grid_cell(const grid *g, int64_t id, int c[3]) {
+    c[0] = (int)(id % g->n[0]);
+    c[1] = (int)(id / g->n[0] % g->n[1]);
+    c[2] = (int)(id / (g->n[0] * g->n[1]));
+}
 /* The lattice's id of cell c, wrapped. */
-static int64_t grid_id(const int c[3]) {
-    const int n[3] = {GRID_X, GRID_Y, GRID_Z};
+static int64_t grid_id(const grid *g, const int c[3]) {
     int64_t id = 0;
-    for (int a = 2; a >= 0; --a) id = id * n[a] + (c[a] % n[a] + n[a]) % n[a];
+    for (int a = 2; a >= 0; --a) id = id * g->n[a] + (c[a] % g->n[a] + g->n[a]) % g->n[a];
     return id;
 }
 
-/* For each pair of face neighbors of the lattice (the pairs that touch), call
- * visit(lo, hi, with) with their ids. */
-static void each_face_pair(void (*visit)(int64_t, int64_t, void *), void *with) {
-    for (int64_t id = 0; id < GRID_N; ++id) {
-        const int c[3] = {(int)(id % GRID_X), (int)(id / GRID_X % GRID_Y), (int)(id / (GRID_X * GRID_Y))};
+/* The histories of the lattice's face neighbors (the pairs that touch), 3 values for
+ * each cell and axis: the pair of the cell and the next one along the axis. */
+static double *face_histories(const grid *g, const gran_system *sys) {
+    const int64_t count = grid_count(g);
+    double *shear = calloc(9 * (size_t)count, sizeof *shear);
+    assert_non_null(shear);
+    for (int64_t id = 0; id < count; ++id)
         for (int a = 0; a < 3; ++a) {
-            int d[3] = {c[0], c[1], c[2]};
-            ++d[a];
-            const int64_t other = grid_id(d);
-            visit(id < other ? id : other, id < other ? other : id, with);
+            int c[3];
+            grid_cell(g, id, c);
+            ++c[a];
+            assert_ok(gran_get_contact_history(sys, id, grid_id(g, c), &shear[9 * id + 3 * a]), sys);
         }
-    }
+    return shear;
 }
 
-/* Copying the lattice's histories from one system to another, whose ids are renamed[id]
- * (-1: not there). */
-typedef struct {
-    const gran_system *from;
-    gran_system *to;
-    const int64_t *renamed;
-    size_t copied;
-} history_copy;
-static void copy_pair_history(int64_t lo, int64_t hi, void *with) {
-    history_copy *c = with;
-    if (c->renamed[lo] < 0 || c->renamed[hi] < 0) return;
-    double s[3];
-    assert_ok(gran_get_contact_history(c->from, lo, hi, s), c->from);
-    if (s[0] == 0.0 && s[1] == 0.0 && s[2] == 0.0) return;
-    assert_ok(gran_set_contact_history(c->to, c->renamed[lo], c->renamed[hi], s), c->to);
-    ++c->copied;
-}
-
-/* Particles added to the lattice mid-run (smaller ones, in the holes between its spheres,
- * touching none) or taken out of it: the other contacts keep their history where it lies,
- * moved between row blocks of a new size as storage changes. What stays is exactly a
- * fresh system built from the particles' state and the histories (set with
- * gran_set_contact_history, by ids): the two then step bit for bit alike. Without its
- * history (not set in the fresh system), the lattice steps differently. */
-static void lattice_changes_mid_run(int adding) {
-    gran_system *sys = sticking_box();
-    static const size_t cells[3] = {GRID_X, GRID_Y, GRID_Z};
+/* Particles added to the lattice mid-run or taken out of it: the other contacts keep
+ * their history where it lies, moved between the pair loop's row blocks, whose size and
+ * number change with the particles (RowBlocks: 512 rows, or a 32nd of them). What stays
+ * is exactly a fresh system built from the particles' state and the histories read
+ * before the change (set with gran_set_contact_history, by ids): the two then step bit
+ * for bit alike. A fresh system without the histories steps differently. */
+static void lattice_changes_mid_run(const grid *g, int adding) {
+    gran_system *sys = sticking_box(g);
+    const size_t cells[3] = {(size_t)g->n[0], (size_t)g->n[1], (size_t)g->n[2]};
     const lattice_fill fill = {.spacing = lattice_spacing, .jitter = 0.02, .drift = {4.0, 1.5, 0.5}, .spread = 0.2,
                                .radius = 0.5, .radius_spread = 0.01, .uniform = uniform, .seed = 7};
     add_lattice(sys, cells, &fill);
     assert_ok(gran_step(sys, test_quick() ? 20 : 100), sys);
+    double *shear = face_histories(g, sys);
 
-    /* the holes of every 17th cell, with the lattice's drift; or every 13th sphere out */
-    enum { ADD_EVERY = 17, REMOVE_EVERY = 13 };
-    const size_t added = adding ? (GRID_N + ADD_EVERY - 1) / ADD_EVERY : 0;
+    const int64_t count = grid_count(g);
+    const size_t added = adding ? (size_t)((count + g->add_every - 1) / g->add_every) : 0;
     double *hx = calloc(3 * added + 1, sizeof *hx), *hv = calloc(3 * added + 1, sizeof *hv);
     double *hr = calloc(added + 1, sizeof *hr), *hrho = calloc(added + 1, sizeof *hrho);
-    int64_t *gone = calloc(GRID_N, sizeof *gone), *renamed = calloc(GRID_N, sizeof *renamed);
+    int64_t *gone = calloc((size_t)count, sizeof *gone), *renamed = calloc((size_t)count, sizeof *renamed);
     assert_true(hx && hv && hr && hrho && gone && renamed);
-    for (size_t k = 0; k < added; ++k) {
-        const int64_t id = (int64_t)(k * ADD_EVERY);
-        const int c[3] = {(int)(id % GRID_X), (int)(id / GRID_X % GRID_Y), (int)(id / (GRID_X * GRID_Y))};
+    for (size_t k = 0; k < added; ++k) { /* (the hole is a cube's centre, 0.85 from its corners) */
+        int c[3];
+        grid_cell(g, (int64_t)k * g->add_every, c);
         for (int a = 0; a < 3; ++a) {
             hx[3 * k + a] = lattice_spacing * (1.0 + c[a]);
             hv[3 * k + a] = grid_drift[a];
@@ -638,8 +629,8 @@ static void lattice_changes_mid_run(int adding) {
         hrho[k] = 1.0;
     }
     size_t removed = 0;
-    for (int64_t id = 0; id < GRID_N; ++id) {
-        const int out = !adding && id % REMOVE_EVERY == 5;
+    for (int64_t id = 0; id < count; ++id) {
+        const int out = !adding && id % g->remove_every == g->removed_residue;
         renamed[id] = out ? -1 : id - (int64_t)removed;
         if (out) gone[removed++] = id;
     }
@@ -647,24 +638,34 @@ static void lattice_changes_mid_run(int adding) {
     else assert_ok(gran_remove_particles(sys, removed, gone), sys);
 
     /* the fresh systems: the same particles in the same order, one with the histories */
-    gran_system *fresh = sticking_box(), *forgetful = sticking_box();
+    gran_system *fresh = sticking_box(g), *forgetful = sticking_box(g);
     snapshot now = take_snapshot(sys);
-    const size_t lattice_left = GRID_N - removed;
+    const size_t lattice_left = (size_t)count - removed;
     double *rho = calloc(now.n, sizeof *rho);
     assert_non_null(rho);
     for (size_t k = 0; k < now.n; ++k) rho[k] = 1.0;
     for (gran_system **t = (gran_system *[]){fresh, forgetful, NULL}; *t; ++t) {
         assert_ok(gran_add_particles(*t, lattice_left, now.x, now.v, now.omega, now.r, rho, NULL), *t);
         if (adding)
-            assert_ok(gran_add_particles(*t, added, now.x + 3 * GRID_N, now.v + 3 * GRID_N, now.omega + 3 * GRID_N,
-                                         now.r + GRID_N, rho, NULL),
+            assert_ok(gran_add_particles(*t, added, now.x + 3 * count, now.v + 3 * count, now.omega + 3 * count,
+                                         now.r + count, rho, NULL),
                       *t);
     }
-    history_copy copy = {sys, fresh, renamed, 0};
-    each_face_pair(copy_pair_history, &copy);
-    print_message("%s %zu particles: %zu contacts with history\n", adding ? "added" : "removed",
-                  adding ? added : removed, copy.copied);
-    assert_true(copy.copied > lattice_left);
+    size_t copied = 0;
+    for (int64_t id = 0; id < count; ++id)
+        for (int a = 0; a < 3; ++a) {
+            const double *s = &shear[9 * id + 3 * a];
+            int c[3];
+            grid_cell(g, id, c);
+            ++c[a];
+            const int64_t other = grid_id(g, c);
+            if (renamed[id] < 0 || renamed[other] < 0 || (s[0] == 0.0 && s[1] == 0.0 && s[2] == 0.0)) continue;
+            assert_ok(gran_set_contact_history(fresh, renamed[id], renamed[other], s), fresh);
+            ++copied;
+        }
+    print_message("%d spheres, %s %zu: %zu contacts with history\n", (int)count, adding ? "added" : "removed",
+                  adding ? added : removed, copied);
+    assert_true(copied > lattice_left);
 
     const int64_t steps = 20;
     assert_ok(gran_step(sys, steps), sys);
@@ -685,6 +686,7 @@ static void lattice_changes_mid_run(int adding) {
     free_snapshot(&a);
     free_snapshot(&b);
     free_snapshot(&c);
+    free(shear);
     free(hx);
     free(hv);
     free(hr);
@@ -697,14 +699,22 @@ static void lattice_changes_mid_run(int adding) {
     gran_destroy(forgetful);
 }
 
+/* Over 16,384 particles, so that the 32 blocks change their size: 17,408 spheres, 1,024
+ * added (544 rows a block, then 576) or 1,339 removed (512). */
+static const grid large_grid = {{32, 32, 17}, 17, 13, 5};
+/* Three blocks of 512 rows: 768 added (five blocks), or every other sphere removed (two). */
+static const grid small_grid = {{16, 12, 8}, 2, 2, 1};
+
 static void test_added_particles_leave_history_in_place(void **state) {
     (void)state;
-    lattice_changes_mid_run(1);
+    lattice_changes_mid_run(&large_grid, 1);
+    lattice_changes_mid_run(&small_grid, 1);
 }
 
 static void test_removed_particles_leave_history_in_place(void **state) {
     (void)state;
-    lattice_changes_mid_run(0);
+    lattice_changes_mid_run(&large_grid, 0);
+    lattice_changes_mid_run(&small_grid, 0);
 }
 
 /* ---- the rebuild rule ------------------------------------------------------------------ */

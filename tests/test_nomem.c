@@ -227,24 +227,32 @@ static gran_system *lowered_friction(int threads, int tracking) {
     return with_friction(sys, 0.001);
 }
 
+/* gran_step(sys, 1) with allocation k failing: whether it failed (with GRAN_ERR_NOMEM,
+ * or the test fails), and whether in its setup, which then changed nothing (one that ran
+ * out in the step after the setup kept the setup). */
+static int step_refused(gran_system *sys, long k, int *in_setup) {
+    nomem_fail_after(k);
+    const gran_status st = gran_step(sys, 1);
+    nomem_fail_after(-1);
+    if (st == GRAN_OK) return 0;
+    if (st != GRAN_ERR_NOMEM)
+        fail_msg("gran_step with allocation %ld failing returned %s: %s", k, gran_status_string(st),
+                 gran_last_error(sys));
+    *in_setup = strstr(gran_last_error(sys), "restarts with a setup evaluation") == NULL;
+    return 1;
+}
+
 static void setup_runs_out_saving(int threads, int tracking) {
     gran_system *twin = with_friction(lowered_friction(threads, tracking), 0.5);
     assert_ok(gran_step(twin, 50), twin);
     long failures = 0;
+    int in_setup = 0;
     for (long k = 0;; ++k) {
         gran_system *sys = lowered_friction(threads, tracking);
-        nomem_fail_after(k);
-        const gran_status st = gran_step(sys, 1);
-        nomem_fail_after(-1);
-        if (st == GRAN_OK) {
+        if (!step_refused(sys, k, &in_setup)) {
             gran_destroy(sys);
             break;
         }
-        if (st != GRAN_ERR_NOMEM)
-            fail_msg("gran_step with allocation %ld failing returned %s: %s", k, gran_status_string(st),
-                     gran_last_error(sys));
-        /* (one that ran out in the step after the setup kept the setup) */
-        const int in_setup = strstr(gran_last_error(sys), "restarts with a setup evaluation") == NULL;
         failures += in_setup;
         assert_ok(gran_step(with_friction(sys, 0.5), 50), sys);
         if (in_setup) assert_systems_identical(sys, twin);
@@ -270,6 +278,114 @@ static void test_tracked_setup_runs_out_saving(void **state) {
     setup_runs_out_saving(1, 1);
 }
 
+/* A pressed periodic lattice of 1536 spheres, three blocks of the pair loop's rows,
+ * stepped so that its contacts hold history where the style keeps it. */
+enum { BLOCKS_X = 16, BLOCKS_Y = 12, BLOCKS_Z = 8, BLOCKS_N = BLOCKS_X * BLOCKS_Y * BLOCKS_Z };
+static const double blocks_spacing = 0.98;
+static gran_system *pressed_blocks(gran_model model) {
+    const double lo[3] = {0, 0, 0},
+                 hi[3] = {BLOCKS_X * blocks_spacing, BLOCKS_Y * blocks_spacing, BLOCKS_Z * blocks_spacing};
+    static const int periodic[3] = {1, 1, 1};
+    gran_system *sys = make_system(lo, hi, periodic, 1e-4, model, 2e5, 50.0, 0.5, 1);
+    static const size_t cells[3] = {BLOCKS_X, BLOCKS_Y, BLOCKS_Z};
+    const lattice_fill fill = {.spacing = blocks_spacing, .jitter = 0.02, .drift = {0.0, 0.0, 0.0}, .spread = 0.2,
+                               .radius = 0.5, .radius_spread = 0.01, .uniform = splitmix_uniform, .seed = 3};
+    add_lattice(sys, cells, &fill);
+    assert_ok(gran_step(sys, 50), sys);
+    return sys;
+}
+/* Every other sphere out: two blocks left. */
+static gran_status remove_every_other(gran_system *sys) {
+    static int64_t ids[BLOCKS_N / 2];
+    for (int k = 0; k < BLOCKS_N / 2; ++k) ids[k] = 2 * k + 1;
+    return gran_remove_particles(sys, BLOCKS_N / 2, ids);
+}
+/* A smaller sphere in the hole of every other cell, touching none: five blocks. */
+static gran_status add_to_holes(gran_system *sys) {
+    static double x[3 * BLOCKS_N / 2], r[BLOCKS_N / 2], rho[BLOCKS_N / 2];
+    for (int k = 0; k < BLOCKS_N / 2; ++k) {
+        const int id = 2 * k, cell[3] = {id % BLOCKS_X, id / BLOCKS_X % BLOCKS_Y, id / (BLOCKS_X * BLOCKS_Y)};
+        for (int a = 0; a < 3; ++a) x[3 * k + a] = blocks_spacing * (1.0 + cell[a]);
+        r[k] = 0.2;
+        rho[k] = 1.0;
+    }
+    return gran_add_particles(sys, BLOCKS_N / 2, x, NULL, NULL, r, rho, NULL);
+}
+
+/* A removal refused at each of its allocations leaves the state as it was, and the system
+ * then steps as a twin that never took the call, to the bit: the neighbor list as well
+ * was left whole. (Without history, the list used to be emptied before the last
+ * allocation, and the next steps ran on no pairs.) */
+static void refused_removal_steps_on(gran_model model) {
+    gran_system *twin = pressed_blocks(model);
+    assert_ok(gran_step(twin, 20), twin);
+    long failures = 0;
+    for (long k = 0;; ++k) {
+        gran_system *sys = pressed_blocks(model);
+        snapshot before = take_snapshot(sys);
+        const size_t listed = gran_neighbor_count(sys);
+        nomem_fail_after(k);
+        const gran_status st = remove_every_other(sys);
+        nomem_fail_after(-1);
+        if (st == GRAN_OK) {
+            free_snapshot(&before);
+            gran_destroy(sys);
+            break;
+        }
+        if (st != GRAN_ERR_NOMEM)
+            fail_msg("gran_remove_particles with allocation %ld failing returned %s: %s", k,
+                     gran_status_string(st), gran_last_error(sys));
+        assert_unchanged(sys, &before);
+        assert_int_equal(gran_neighbor_count(sys), listed);
+        assert_ok(gran_step(sys, 20), sys);
+        assert_systems_identical(sys, twin);
+        free_snapshot(&before);
+        gran_destroy(sys);
+        ++failures;
+    }
+    print_message("%s: %ld allocation failures of the removal, each refused cleanly\n", gran_model_name(model),
+                  failures);
+    assert_true(failures > 0);
+    gran_destroy(twin);
+}
+
+static void test_refused_removal_steps_on(void **state) {
+    (void)state;
+    refused_removal_steps_on(GRAN_HOOKE);
+    refused_removal_steps_on(GRAN_HOOKE_HISTORY);
+}
+
+/* The setup after an insertion that takes the lattice from three blocks to five, running
+ * out at each of its allocations (the history moves to the pools of the new blocks):
+ * the system then goes on as a twin that never failed, to the bit. */
+static void test_setup_after_insertion_runs_out(void **state) {
+    (void)state;
+    gran_system *twin = pressed_blocks(GRAN_HOOKE_HISTORY);
+    assert_ok(add_to_holes(twin), twin);
+    assert_ok(gran_step(twin, 20), twin);
+    long failures = 0, setups = 0;
+    for (long k = 0;; ++k) {
+        gran_system *sys = pressed_blocks(GRAN_HOOKE_HISTORY);
+        assert_ok(add_to_holes(sys), sys);
+        int in_setup = 0;
+        if (!step_refused(sys, k, &in_setup)) {
+            gran_destroy(sys);
+            break;
+        }
+        ++failures;
+        if (in_setup) {
+            ++setups;
+            assert_ok(gran_step(sys, 20), sys);
+            assert_systems_identical(sys, twin);
+        }
+        gran_destroy(sys);
+    }
+    print_message("the step after an insertion: %ld allocation failures, %ld in the setup, each survived\n",
+                  failures, setups);
+    assert_true(setups > 0);
+    gran_destroy(twin);
+}
+
 int main(void) {
     /* Valgrind, for one, puts its own operator new in front of the library's calls */
     gran_system *probe = NULL;
@@ -288,6 +404,8 @@ int main(void) {
         cmocka_unit_test(test_threaded_step_runs_out),
         cmocka_unit_test(test_threaded_setup_runs_out_saving),
         cmocka_unit_test(test_tracked_setup_runs_out_saving),
+        cmocka_unit_test(test_refused_removal_steps_on),
+        cmocka_unit_test(test_setup_after_insertion_runs_out),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
