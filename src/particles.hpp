@@ -58,9 +58,8 @@ struct Particles {
             if (i != kNoSlot) f(k++, static_cast<size_t>(i));
     }
 
-    // Grow (or shrink) every per-particle array to n particles, with exactly that
-    // capacity when growing: a granular system's memory budget has no room for
-    // geometric over-allocation. The id-to-slot map is the caller's.
+    // Grow (or shrink) every per-particle array to n particles (see make_room()). The
+    // id-to-slot map is the caller's.
     void resize(size_t n) {
         grow(x, 3 * n);
         grow(v, 3 * n);
@@ -147,9 +146,17 @@ struct Particles {
         permute(order, s, forces);
     }
 
+    // Room for n elements. An array that must move takes an eighth more than that, so that
+    // particles added a few at a time (a pour) copy it only now and then: at a million,
+    // each copy of them all took 0.4 s. The room past the particles is never written,
+    // and so is not resident.
+    template <class T> static void make_room(std::vector<T> &a, size_t n) {
+        if (n > a.capacity()) reserve_releasing(a, std::max(n, a.capacity() + a.capacity() / 8));
+    }
+
 private:
     template <class T> static void grow(std::vector<T> &a, size_t n, T fill = T()) {
-        reserve_releasing(a, n);
+        make_room(a, n);
         a.resize(n, fill);
     }
     template <class T, class Order>

@@ -142,7 +142,7 @@ void System::add_particles(size_t n, const double *x, const double *v, const dou
         p_.resize(old_n + n);
         if (first_lammps_ids) p_.external_id.assign(old_n + n, -1);
         if (first_types) p_.type.assign(old_n + n, 0);
-        reserve_releasing(p_.slot, p_.slot.size() + n);
+        Particles::make_room(p_.slot, p_.slot.size() + n);
     } catch (...) {
         p_.resize(old_n); // shrinking never allocates: back to the old state
         if (first_lammps_ids) std::vector<int64_t>().swap(p_.external_id);

@@ -79,7 +79,7 @@ static gran_system *pressed_lattice(void) {
 }
 
 /* Smaller spheres, touching none, into the holes of every 97th cell of the lattice from
- * first on, each growing every per-particle array by copying it. */
+ * first on. */
 static void add_to_holes(gran_system *sys, size_t first) {
     enum { EVERY = 97, ADDED = N / EVERY - 1 };
     double *x = calloc(3 * ADDED, sizeof *x), *r = calloc(ADDED, sizeof *r), *rho = calloc(ADDED, sizeof *rho);
@@ -115,8 +115,8 @@ static void remove_some(gran_system *sys) {
  * of a fifth to a third of the contacts and saves it to put back, in a list per block of
  * the pair loop, each under a MiB; three add particles, and one removes some. The
  * setups leave at most 4 bytes per particle more resident beyond what is in use than
- * the first steps did (12.5 when the lists stayed in the heap; 29.7 when the arrays
- * that grew for added particles left their old blocks there, resident). */
+ * the first steps did (12.5 when the lists stayed in the heap; 29.7 when the arrays,
+ * grown then for each insertion, left their old blocks there). */
 static void test_setups_give_memory_back(void **state) {
     (void)state;
 #if defined(HAVE_MALLINFO2)
