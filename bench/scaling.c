@@ -351,7 +351,6 @@ static void measure(const void *arg, void *out) {
     r->peak_reorder = proc_status_bytes("VmHWM:");
     r->bytes_after = (proc_status_bytes("VmRSS:") - r->baseline) / n;
 
-
     stir(sys, jb->t, 20.0);
     reset_peak_rss();
     gran_profile before, stirred;
@@ -494,12 +493,12 @@ int main(void) {
            slowest / fastest);
     const result *largest = &r[runs - 1];
     printf("bytes per particle at %zu particles: %.0f over the timed steps, %.0f with setup, %.0f at the "
-           "reordering of step %d, %.0f at a step after a setup, %.0f after it, %.0f at an insertion, %.0f "
-           "stirred and %.0f after "
+           "reordering of step %d, %.0f at a step after a setup, %.0f after it, %.0f stirred and %.0f after, "
+           "%.0f at an insertion then "
            "(target <= 300 at 1M; RSS %.1f MiB before the system, peak %.1f MiB)\n",
            largest->n, largest->bytes_timed, largest->bytes_setup, largest->bytes_scheduled, SCHEDULED_REORDERING,
-           largest->bytes_reorder, largest->bytes_after, largest->bytes_insert, largest->bytes_stirred,
-           largest->bytes_after_stirred,
+           largest->bytes_reorder, largest->bytes_after, largest->bytes_stirred, largest->bytes_after_stirred,
+           largest->bytes_insert,
            largest->baseline / 1048576.0,
            fmax(fmax(fmax(fmax(fmax(largest->peak_timed, largest->peak_setup), largest->peak_scheduled),
                           largest->peak_reorder), largest->peak_insert), largest->peak_stirred) / 1048576.0);

@@ -114,6 +114,33 @@ static inline void add_lattice(gran_system *sys, const size_t n[3], const lattic
     free(rho);
 }
 
+/* Spheres of the given radius and density 1, moving at v, into the holes (the cube
+ * centres, 0.87 spacing from the corners) of every every-th cell of add_lattice()'s
+ * lattice from cell first on; each cell's hole lies beyond its far corner. Returns how
+ * many were added. */
+static inline size_t add_to_lattice_holes(gran_system *sys, const size_t n[3], double spacing, size_t first,
+                                          size_t every, double radius, const double v[3]) {
+    const size_t cells = n[0] * n[1] * n[2], count = first < cells ? (cells - first + every - 1) / every : 0;
+    double *x = calloc(3 * count + 1, sizeof *x), *vs = calloc(3 * count + 1, sizeof *vs);
+    double *r = calloc(count + 1, sizeof *r), *rho = calloc(count + 1, sizeof *rho);
+    assert_true(x && vs && r && rho);
+    for (size_t k = 0; k < count; ++k) {
+        const size_t i = first + k * every, cell[3] = {i % n[0], (i / n[0]) % n[1], i / (n[0] * n[1])};
+        for (int d = 0; d < 3; ++d) {
+            x[3 * k + d] = spacing * (1.0 + (double)cell[d]);
+            vs[3 * k + d] = v[d];
+        }
+        r[k] = radius;
+        rho[k] = 1.0;
+    }
+    assert_ok(gran_add_particles(sys, count, x, vs, NULL, r, rho, NULL), sys);
+    free(x);
+    free(vs);
+    free(r);
+    free(rho);
+    return count;
+}
+
 /* Whether this build steps systems on OpenMP threads (gran_set_threads() takes 2). */
 static inline int threads_supported(void) {
     gran_system *sys = NULL;

@@ -569,16 +569,13 @@ static gran_system *sticking_box(const grid *g) {
     const double hi[3] = {g->n[0] * lattice_spacing, g->n[1] * lattice_spacing, g->n[2] * lattice_spacing};
     return make_system(lo, hi, periodic, 1e-4, GRAN_HOOKE_HISTORY, 2e5, 0.0, 10.0, 0);
 }
-static void grid_cell(const grid *g, int64_t id, int c[3]) {
-    c[0] = (int)(id % g->n[0]);
-    c[1] = (int)(id / g->n[0] % g->n[1]);
-    c[2] = (int)(id / (g->n[0] * g->n[1]));
-}
-/* The lattice's id of cell c, wrapped. */
-static int64_t grid_id(const grid *g, const int c[3]) {
-    int64_t id = 0;
-    for (int a = 2; a >= 0; --a) id = id * g->n[a] + (c[a] % g->n[a] + g->n[a]) % g->n[a];
-    return id;
+/* The id of the sphere next to sphere id along axis a, wrapped: its face neighbor. */
+static int64_t grid_next(const grid *g, int64_t id, int a) {
+    int c[3] = {(int)(id % g->n[0]), (int)(id / g->n[0] % g->n[1]), (int)(id / (g->n[0] * g->n[1]))};
+    ++c[a];
+    int64_t next = 0;
+    for (int b = 2; b >= 0; --b) next = next * g->n[b] + c[b] % g->n[b];
+    return next;
 }
 
 /* The histories of the lattice's face neighbors (the pairs that touch), 3 values for
@@ -588,12 +585,8 @@ static double *face_histories(const grid *g, const gran_system *sys) {
     double *shear = calloc(9 * (size_t)count, sizeof *shear);
     assert_non_null(shear);
     for (int64_t id = 0; id < count; ++id)
-        for (int a = 0; a < 3; ++a) {
-            int c[3];
-            grid_cell(g, id, c);
-            ++c[a];
-            assert_ok(gran_get_contact_history(sys, id, grid_id(g, c), &shear[9 * id + 3 * a]), sys);
-        }
+        for (int a = 0; a < 3; ++a)
+            assert_ok(gran_get_contact_history(sys, id, grid_next(g, id, a), &shear[9 * id + 3 * a]), sys);
     return shear;
 }
 
@@ -613,29 +606,16 @@ static void lattice_changes_mid_run(const grid *g, int adding) {
     double *shear = face_histories(g, sys);
 
     const int64_t count = grid_count(g);
-    const size_t added = adding ? (size_t)((count + g->add_every - 1) / g->add_every) : 0;
-    double *hx = calloc(3 * added + 1, sizeof *hx), *hv = calloc(3 * added + 1, sizeof *hv);
-    double *hr = calloc(added + 1, sizeof *hr), *hrho = calloc(added + 1, sizeof *hrho);
     int64_t *gone = calloc((size_t)count, sizeof *gone), *renamed = calloc((size_t)count, sizeof *renamed);
-    assert_true(hx && hv && hr && hrho && gone && renamed);
-    for (size_t k = 0; k < added; ++k) { /* (the hole is a cube's centre, 0.85 from its corners) */
-        int c[3];
-        grid_cell(g, (int64_t)k * g->add_every, c);
-        for (int a = 0; a < 3; ++a) {
-            hx[3 * k + a] = lattice_spacing * (1.0 + c[a]);
-            hv[3 * k + a] = grid_drift[a];
-        }
-        hr[k] = 0.2;
-        hrho[k] = 1.0;
-    }
+    assert_true(gone && renamed);
     size_t removed = 0;
     for (int64_t id = 0; id < count; ++id) {
         const int out = !adding && id % g->remove_every == g->removed_residue;
         renamed[id] = out ? -1 : id - (int64_t)removed;
         if (out) gone[removed++] = id;
     }
-    if (adding) assert_ok(gran_add_particles(sys, added, hx, hv, NULL, hr, hrho, NULL), sys);
-    else assert_ok(gran_remove_particles(sys, removed, gone), sys);
+    const size_t added = adding ? add_to_lattice_holes(sys, cells, lattice_spacing, 0, (size_t)g->add_every, 0.2, grid_drift) : 0;
+    if (!adding) assert_ok(gran_remove_particles(sys, removed, gone), sys);
 
     /* the fresh systems: the same particles in the same order, one with the histories */
     gran_system *fresh = sticking_box(g), *forgetful = sticking_box(g);
@@ -655,10 +635,7 @@ static void lattice_changes_mid_run(const grid *g, int adding) {
     for (int64_t id = 0; id < count; ++id)
         for (int a = 0; a < 3; ++a) {
             const double *s = &shear[9 * id + 3 * a];
-            int c[3];
-            grid_cell(g, id, c);
-            ++c[a];
-            const int64_t other = grid_id(g, c);
+            const int64_t other = grid_next(g, id, a);
             if (renamed[id] < 0 || renamed[other] < 0 || (s[0] == 0.0 && s[1] == 0.0 && s[2] == 0.0)) continue;
             assert_ok(gran_set_contact_history(fresh, renamed[id], renamed[other], s), fresh);
             ++copied;
@@ -687,10 +664,6 @@ static void lattice_changes_mid_run(const grid *g, int adding) {
     free_snapshot(&b);
     free_snapshot(&c);
     free(shear);
-    free(hx);
-    free(hv);
-    free(hr);
-    free(hrho);
     free(gone);
     free(renamed);
     free(rho);

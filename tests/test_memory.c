@@ -81,19 +81,9 @@ static gran_system *pressed_lattice(void) {
 /* Smaller spheres, touching none, into the holes of every 97th cell of the lattice from
  * first on. */
 static void add_to_holes(gran_system *sys, size_t first) {
-    enum { EVERY = 97, ADDED = N / EVERY - 1 };
-    double *x = calloc(3 * ADDED, sizeof *x), *r = calloc(ADDED, sizeof *r), *rho = calloc(ADDED, sizeof *rho);
-    assert_true(x && r && rho);
-    for (size_t k = 0; k < ADDED; ++k) {
-        const size_t i = first + k * EVERY, cell[3] = {i % NX, i / NX % NY, i / (NX * NY)};
-        for (int a = 0; a < 3; ++a) x[3 * k + a] = 0.98 * (1.0 + (double)cell[a]);
-        r[k] = 0.2;
-        rho[k] = 1.0;
-    }
-    assert_ok(gran_add_particles(sys, ADDED, x, NULL, NULL, r, rho, NULL), sys);
-    free(x);
-    free(r);
-    free(rho);
+    static const size_t cells[3] = {NX, NY, NZ};
+    static const double at_rest[3] = {0.0, 0.0, 0.0};
+    add_to_lattice_holes(sys, cells, 0.98, first, 97, 0.2, at_rest);
 }
 
 /* Every 101st sphere of the lattice out. */

@@ -74,22 +74,29 @@ static void write_data(void) {
     assert_int_equal(fclose(out), 0);
 }
 
+/* op(sys) with allocation k failing: whether it was refused (with GRAN_ERR_NOMEM, or the
+ * test fails) rather than done. */
+static int refused(const char *name, operation op, gran_system *sys, long k) {
+    nomem_fail_after(k);
+    const gran_status st = op(sys);
+    nomem_fail_after(-1);
+    if (st == GRAN_OK) return 0;
+    if (st != GRAN_ERR_NOMEM)
+        fail_msg("%s with allocation %ld failing returned %s: %s", name, k, gran_status_string(st),
+                 gran_last_error(sys));
+    return 1;
+}
+
 /* For the calls that promise all-or-nothing: each failure leaves the state bitwise. */
 static void all_or_nothing(const char *name, operation op) {
     gran_system *sys = scene();
     long failures = 0;
     for (long k = 0;; ++k) {
         snapshot before = take_snapshot(sys);
-        nomem_fail_after(k);
-        const gran_status st = op(sys);
-        nomem_fail_after(-1);
-        if (st == GRAN_OK) {
+        if (!refused(name, op, sys, k)) {
             free_snapshot(&before);
             break;
         }
-        if (st != GRAN_ERR_NOMEM)
-            fail_msg("%s with allocation %ld failing returned %s: %s", name, k,
-                     gran_status_string(st), gran_last_error(sys));
         assert_unchanged(sys, &before);
         free_snapshot(&before);
         ++failures;
@@ -227,17 +234,13 @@ static gran_system *lowered_friction(int threads, int tracking) {
     return with_friction(sys, 0.001);
 }
 
-/* gran_step(sys, 1) with allocation k failing: whether it failed (with GRAN_ERR_NOMEM,
- * or the test fails), and whether in its setup, which then changed nothing (one that ran
- * out in the step after the setup kept the setup). */
+static gran_status step_once(gran_system *sys) { return gran_step(sys, 1); }
+
+/* gran_step(sys, 1) with allocation k failing: whether it was refused, and whether in its
+ * setup, which then changed nothing (one that ran out in the step after the setup kept
+ * the setup). */
 static int step_refused(gran_system *sys, long k, int *in_setup) {
-    nomem_fail_after(k);
-    const gran_status st = gran_step(sys, 1);
-    nomem_fail_after(-1);
-    if (st == GRAN_OK) return 0;
-    if (st != GRAN_ERR_NOMEM)
-        fail_msg("gran_step with allocation %ld failing returned %s: %s", k, gran_status_string(st),
-                 gran_last_error(sys));
+    if (!refused("gran_step", step_once, sys, k)) return 0;
     *in_setup = strstr(gran_last_error(sys), "restarts with a setup evaluation") == NULL;
     return 1;
 }
@@ -301,15 +304,10 @@ static gran_status remove_every_other(gran_system *sys) {
     return gran_remove_particles(sys, BLOCKS_N / 2, ids);
 }
 /* A smaller sphere in the hole of every other cell, touching none: five blocks. */
-static gran_status add_to_holes(gran_system *sys) {
-    static double x[3 * BLOCKS_N / 2], r[BLOCKS_N / 2], rho[BLOCKS_N / 2];
-    for (int k = 0; k < BLOCKS_N / 2; ++k) {
-        const int id = 2 * k, cell[3] = {id % BLOCKS_X, id / BLOCKS_X % BLOCKS_Y, id / (BLOCKS_X * BLOCKS_Y)};
-        for (int a = 0; a < 3; ++a) x[3 * k + a] = blocks_spacing * (1.0 + cell[a]);
-        r[k] = 0.2;
-        rho[k] = 1.0;
-    }
-    return gran_add_particles(sys, BLOCKS_N / 2, x, NULL, NULL, r, rho, NULL);
+static void add_to_holes(gran_system *sys) {
+    static const size_t cells[3] = {BLOCKS_X, BLOCKS_Y, BLOCKS_Z};
+    static const double at_rest[3] = {0.0, 0.0, 0.0};
+    add_to_lattice_holes(sys, cells, blocks_spacing, 0, 2, 0.2, at_rest);
 }
 
 /* A removal refused at each of its allocations leaves the state as it was, and the system
@@ -324,17 +322,11 @@ static void refused_removal_steps_on(gran_model model) {
         gran_system *sys = pressed_blocks(model);
         snapshot before = take_snapshot(sys);
         const size_t listed = gran_neighbor_count(sys);
-        nomem_fail_after(k);
-        const gran_status st = remove_every_other(sys);
-        nomem_fail_after(-1);
-        if (st == GRAN_OK) {
+        if (!refused("gran_remove_particles", remove_every_other, sys, k)) {
             free_snapshot(&before);
             gran_destroy(sys);
             break;
         }
-        if (st != GRAN_ERR_NOMEM)
-            fail_msg("gran_remove_particles with allocation %ld failing returned %s: %s", k,
-                     gran_status_string(st), gran_last_error(sys));
         assert_unchanged(sys, &before);
         assert_int_equal(gran_neighbor_count(sys), listed);
         assert_ok(gran_step(sys, 20), sys);
@@ -361,12 +353,12 @@ static void test_refused_removal_steps_on(void **state) {
 static void test_setup_after_insertion_runs_out(void **state) {
     (void)state;
     gran_system *twin = pressed_blocks(GRAN_HOOKE_HISTORY);
-    assert_ok(add_to_holes(twin), twin);
+    add_to_holes(twin);
     assert_ok(gran_step(twin, 20), twin);
     long failures = 0, setups = 0;
     for (long k = 0;; ++k) {
         gran_system *sys = pressed_blocks(GRAN_HOOKE_HISTORY);
-        assert_ok(add_to_holes(sys), sys);
+        add_to_holes(sys);
         int in_setup = 0;
         if (!step_refused(sys, k, &in_setup)) {
             gran_destroy(sys);
